@@ -1,0 +1,399 @@
+//! Energy-management strategies: who serves the load, and when the capacitor charges.
+//!
+//! - [`RuleBasedStrategy`]: the paper's flowchart. Fuel cell and battery serve first
+//!   up to P_max; the capacitor makes up the rest; while the load is below P_max the
+//!   cells recharge the capacitor at `charge_power_w` until it is full.
+//! - [`PredictiveStrategy`]: AEPS. The same rules, plus a pre-charge target set from
+//!   the predicted power profile of the plan: the energy of the predicted deficit
+//!   above P_max, with a reserve of `reserve_sigma` predictive standard deviations,
+//!   pursued with all the headroom the cells have (up to `precharge_power_w`).
+
+use crate::bus::BusState;
+use crate::predictor::PowerEstimate;
+
+/// Bus-side power per source proposed by a strategy (W, `> 0` into the bus).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Allocation {
+    /// Fuel cell (W, `>= 0`).
+    pub fuel_cell_w: f64,
+    /// Battery (W, `< 0` charging).
+    pub battery_w: f64,
+    /// Capacitor (W, `< 0` charging).
+    pub capacitor_w: f64,
+}
+
+/// A predicted power profile: absolute knot times (s) and per-knot estimates.
+#[derive(Clone, Copy, Debug)]
+pub struct ProfileView<'a> {
+    /// Knot times (s, simulation time, increasing).
+    pub t_s: &'a [f64],
+    /// Predicted electrical power per knot.
+    pub estimates: &'a [PowerEstimate],
+}
+
+impl ProfileView<'_> {
+    /// Number of usable knots.
+    #[must_use]
+    pub fn len(&self) -> usize {
+        self.t_s.len().min(self.estimates.len())
+    }
+    /// True when there are no knots.
+    #[must_use]
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+    /// Energy (J, at the bus) of the load above `p_max_w`, with `z` standard deviations
+    /// added to each knot's mean.
+    #[must_use]
+    pub fn deficit_energy_j(&self, p_max_w: f64, z: f64) -> f64 {
+        let n = self.len();
+        let mut e = 0.0;
+        for k in 0..n.saturating_sub(1) {
+            let dt = (self.t_s[k + 1] - self.t_s[k]).max(0.0);
+            let est = self.estimates[k];
+            e += (est.mean_w + z * est.std_w - p_max_w).max(0.0) * dt;
+        }
+        e
+    }
+    /// Time (s) of the first knot whose mean plus `z` deviations exceeds `p_max_w`.
+    #[must_use]
+    pub fn first_deficit_time_s(&self, p_max_w: f64, z: f64) -> Option<f64> {
+        (0..self.len())
+            .find(|&k| self.estimates[k].mean_w + z * self.estimates[k].std_w > p_max_w)
+            .map(|k| self.t_s[k])
+    }
+    /// Largest mean plus `z` deviations over the profile (W).
+    #[must_use]
+    pub fn peak_w(&self, z: f64) -> f64 {
+        (0..self.len())
+            .map(|k| self.estimates[k].mean_w + z * self.estimates[k].std_w)
+            .fold(0.0, f64::max)
+    }
+}
+
+/// An energy-management strategy.
+pub trait EnergyStrategy {
+    /// A short name for logs.
+    fn name(&self) -> &'static str;
+    /// Propose the allocation for one step serving `load_w`.
+    fn allocate(&mut self, load_w: f64, bus: &BusState) -> Allocation;
+    /// Take the predicted power profile of the current plan (default: ignored).
+    fn set_prediction(&mut self, _bus: &BusState, _profile: &ProfileView<'_>) {}
+    /// The capacitor pre-charge target (J) being pursued (default none).
+    fn precharge_target_j(&self) -> f64 {
+        0.0
+    }
+    /// The capacitor energy (J) this strategy projects to hold `lead_time_s` from now
+    /// if the load follows the profile's mean (the load before the profile's first knot
+    /// and after its last is taken as the nearest knot's).
+    fn projected_capacitor_energy_j(
+        &self,
+        bus: &BusState,
+        profile: &ProfileView<'_>,
+        lead_time_s: f64,
+    ) -> f64;
+}
+
+/// Parameters of the rule-based strategy.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
+pub struct RuleBasedConfig {
+    /// Capacitor recharge power P_charge (W, at the bus). Default 60.
+    pub charge_power_w: f64,
+    /// The capacitor counts as full at this SOC. Default 0.999.
+    pub full_soc: f64,
+}
+
+impl Default for RuleBasedConfig {
+    fn default() -> Self {
+        RuleBasedConfig {
+            charge_power_w: 60.0,
+            full_soc: 0.999,
+        }
+    }
+}
+
+/// Serve the load cells-first, capacitor for the rest, and charge the capacitor at
+/// `charge_w` from the cells' headroom.
+fn serve(load: f64, bus: &BusState, charge_w: f64) -> Allocation {
+    let fc = load.min(bus.fuel_cell_max_w).max(0.0);
+    let b = (load - fc).min(bus.battery_max_w).max(0.0);
+    let rest = load - fc - b;
+    if rest > 0.0 {
+        return Allocation {
+            fuel_cell_w: fc,
+            battery_w: b,
+            capacitor_w: rest.min(bus.capacitor_max_w),
+        };
+    }
+    let headroom = (bus.cells_max_w() - load).max(0.0);
+    let charge = charge_w
+        .min(headroom)
+        .min(bus.capacitor_max_charge_w)
+        .max(0.0);
+    let fc_extra = charge.min(bus.fuel_cell_max_w - fc).max(0.0);
+    let b_extra = (charge - fc_extra).max(0.0);
+    Allocation {
+        fuel_cell_w: fc + fc_extra,
+        battery_w: b + b_extra,
+        capacitor_w: -charge,
+    }
+}
+
+/// Forward projection of capacitor energy along a profile, charging at `rate(E)`.
+fn project(
+    bus: &BusState,
+    profile: &ProfileView<'_>,
+    lead_time_s: f64,
+    rate: impl Fn(f64) -> f64,
+) -> f64 {
+    let eta = bus.capacitor_efficiency;
+    let cap = bus.capacitor_capacity_j;
+    let mut e = bus.capacitor_energy_j;
+    let n = profile.len();
+    if n == 0 || lead_time_s <= 0.0 {
+        return e;
+    }
+    let t_end = bus.t_s + lead_time_s;
+    let mut t = bus.t_s;
+    let mut k = 0;
+    // A fixed integration step keeps the projection cheap and allocation-free.
+    let h = (lead_time_s / 200.0).max(0.01);
+    while t < t_end - 1e-12 {
+        let dt = h.min(t_end - t);
+        while k + 1 < n && profile.t_s[k + 1] <= t {
+            k += 1;
+        }
+        let load = profile.estimates[k].mean_w;
+        if load > bus.p_max_w {
+            e -= (load - bus.p_max_w) / eta * dt;
+        } else {
+            let r = rate(e).min(bus.p_max_w - load);
+            e += r * eta * dt;
+        }
+        e = e.clamp(0.0, cap);
+        t += dt;
+    }
+    e
+}
+
+/// The paper's rule-based strategy.
+#[derive(Clone, Copy, Debug)]
+pub struct RuleBasedStrategy {
+    cfg: RuleBasedConfig,
+}
+
+impl RuleBasedStrategy {
+    /// A strategy from its parameters.
+    #[must_use]
+    pub fn new(cfg: RuleBasedConfig) -> Self {
+        RuleBasedStrategy { cfg }
+    }
+    fn charge_w(&self, soc: f64) -> f64 {
+        if soc < self.cfg.full_soc {
+            self.cfg.charge_power_w
+        } else {
+            0.0
+        }
+    }
+}
+
+impl EnergyStrategy for RuleBasedStrategy {
+    fn name(&self) -> &'static str {
+        "rule-based"
+    }
+    fn allocate(&mut self, load_w: f64, bus: &BusState) -> Allocation {
+        serve(load_w, bus, self.charge_w(bus.capacitor_soc))
+    }
+    fn projected_capacitor_energy_j(
+        &self,
+        bus: &BusState,
+        profile: &ProfileView<'_>,
+        lead_time_s: f64,
+    ) -> f64 {
+        let full = self.cfg.full_soc * bus.capacitor_capacity_j;
+        project(bus, profile, lead_time_s, |e| {
+            if e < full {
+                self.cfg.charge_power_w
+            } else {
+                0.0
+            }
+        })
+    }
+}
+
+/// Parameters of the AEPS predictive strategy.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
+pub struct PredictiveConfig {
+    /// The rule-based behaviour it builds on.
+    pub base: RuleBasedConfig,
+    /// Standard deviations of predictive uncertainty added as reserve. Default 2.0
+    /// (about a 97.7 % one-sided bound); 0 turns the reserve off.
+    pub reserve_sigma: f64,
+    /// Extra energy kept above the predicted deficit (J). Default 200.
+    pub reserve_j: f64,
+    /// Most bus power spent on pre-charging (W). Default 160 (all of P_max).
+    pub precharge_power_w: f64,
+    /// Pre-charge on (false gives the no-pre-charge ablation). Default true.
+    pub precharge: bool,
+}
+
+impl Default for PredictiveConfig {
+    fn default() -> Self {
+        PredictiveConfig {
+            base: RuleBasedConfig::default(),
+            reserve_sigma: 2.0,
+            reserve_j: 200.0,
+            precharge_power_w: 160.0,
+            precharge: true,
+        }
+    }
+}
+
+/// The AEPS predictive strategy.
+#[derive(Clone, Copy, Debug)]
+pub struct PredictiveStrategy {
+    cfg: PredictiveConfig,
+    target_j: f64,
+}
+
+impl PredictiveStrategy {
+    /// A strategy from its parameters.
+    #[must_use]
+    pub fn new(cfg: PredictiveConfig) -> Self {
+        PredictiveStrategy { cfg, target_j: 0.0 }
+    }
+    /// The parameters.
+    #[must_use]
+    pub fn config(&self) -> &PredictiveConfig {
+        &self.cfg
+    }
+    /// The pre-charge target the strategy would set for `profile` (J).
+    #[must_use]
+    pub fn target_for(&self, bus: &BusState, profile: &ProfileView<'_>) -> f64 {
+        if !self.cfg.precharge {
+            return 0.0;
+        }
+        let deficit = profile.deficit_energy_j(bus.p_max_w, self.cfg.reserve_sigma)
+            / bus.capacitor_efficiency;
+        let reserve = if deficit > 0.0 {
+            self.cfg.reserve_j
+        } else {
+            0.0
+        };
+        (deficit + reserve).min(bus.capacitor_capacity_j)
+    }
+    fn rate(&self, e: f64, capacity: f64) -> f64 {
+        if self.cfg.precharge && e < self.target_j {
+            self.cfg.precharge_power_w.max(self.cfg.base.charge_power_w)
+        } else if e < self.cfg.base.full_soc * capacity {
+            self.cfg.base.charge_power_w
+        } else {
+            0.0
+        }
+    }
+}
+
+impl EnergyStrategy for PredictiveStrategy {
+    fn name(&self) -> &'static str {
+        "aeps-predictive"
+    }
+    fn allocate(&mut self, load_w: f64, bus: &BusState) -> Allocation {
+        serve(
+            load_w,
+            bus,
+            self.rate(bus.capacitor_energy_j, bus.capacitor_capacity_j),
+        )
+    }
+    fn set_prediction(&mut self, bus: &BusState, profile: &ProfileView<'_>) {
+        self.target_j = self.target_for(bus, profile);
+    }
+    fn precharge_target_j(&self) -> f64 {
+        self.target_j
+    }
+    fn projected_capacitor_energy_j(
+        &self,
+        bus: &BusState,
+        profile: &ProfileView<'_>,
+        lead_time_s: f64,
+    ) -> f64 {
+        let target = self.target_for(bus, profile).max(self.target_j);
+        let me = PredictiveStrategy {
+            cfg: self.cfg,
+            target_j: target,
+        };
+        project(bus, profile, lead_time_s, |e| {
+            me.rate(e, bus.capacitor_capacity_j)
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bus::{PowerBus, PowerSystemConfig};
+
+    fn spike_profile(t0: f64) -> ([f64; 40], [PowerEstimate; 40]) {
+        let mut t = [0.0; 40];
+        let mut e = [PowerEstimate {
+            mean_w: 90.0,
+            std_w: 5.0,
+        }; 40];
+        for k in 0..40 {
+            t[k] = t0 + 0.25 * k as f64;
+            if (10..34).contains(&k) {
+                e[k].mean_w = 450.0;
+            }
+        }
+        (t, e)
+    }
+
+    #[test]
+    fn predictive_sets_target_and_charges_faster() {
+        let mut cfg = PowerSystemConfig::default();
+        cfg.fuel_cell.initial_power_w = 30.0;
+        let bus = PowerBus::new(&cfg).unwrap();
+        let st = bus.state(0.01);
+        let (t, e) = spike_profile(0.0);
+        let p = ProfileView {
+            t_s: &t,
+            estimates: &e,
+        };
+        let mut aeps = PredictiveStrategy::new(PredictiveConfig::default());
+        aeps.set_prediction(&st, &p);
+        // 24 knots x 0.25 s x (450 + 2*5 - 160) W = 1800 J, / 0.97, + 200 J reserve.
+        assert!(
+            (aeps.precharge_target_j() - (1800.0 / 0.97 + 200.0)).abs() < 1e-6,
+            "{}",
+            aeps.precharge_target_j()
+        );
+        let a = aeps.allocate(90.0, &st);
+        let r = RuleBasedStrategy::new(RuleBasedConfig::default()).allocate(90.0, &st);
+        assert!(a.capacitor_w < r.capacitor_w, "aeps {a:?} vs rule {r:?}");
+        let ea = aeps.projected_capacitor_energy_j(&st, &p, 5.0);
+        let er = RuleBasedStrategy::new(RuleBasedConfig::default())
+            .projected_capacitor_energy_j(&st, &p, 5.0);
+        assert!(ea > er);
+    }
+
+    #[test]
+    fn no_precharge_behaves_like_rule_based() {
+        let bus = PowerBus::new(&PowerSystemConfig::default()).unwrap();
+        let st = bus.state(0.01);
+        let (t, e) = spike_profile(0.0);
+        let p = ProfileView {
+            t_s: &t,
+            estimates: &e,
+        };
+        let mut aeps = PredictiveStrategy::new(PredictiveConfig {
+            precharge: false,
+            ..Default::default()
+        });
+        aeps.set_prediction(&st, &p);
+        let mut rule = RuleBasedStrategy::new(RuleBasedConfig::default());
+        assert_eq!(aeps.allocate(90.0, &st), rule.allocate(90.0, &st));
+    }
+}

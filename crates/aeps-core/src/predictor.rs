@@ -1,0 +1,421 @@
+//! Power prediction of a planned trajectory (DESIGN.md section 6).
+//!
+//! A plan is a slice of [`Knot`]s; a [`PowerPredictor`] writes a mean and standard
+//! deviation of electrical power per knot into a caller's buffer and returns a
+//! [`PredictionSummary`]. Learned predictors (aeps-nn) implement the same trait.
+
+use crate::error::CoreError;
+use crate::math::{Vec3, sqrt};
+use crate::propulsion::{FlightState, PowerModel};
+use crate::wind::WindField;
+
+/// One knot of a planned trajectory.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct Knot {
+    /// Time (s, simulation time).
+    pub t_s: f64,
+    /// Position (m, ENU).
+    pub position: Vec3,
+    /// Velocity (m/s).
+    pub velocity: Vec3,
+    /// Acceleration (m/s^2), gravity excluded.
+    pub acceleration: Vec3,
+}
+
+/// Predicted electrical power at one knot.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct PowerEstimate {
+    /// Predictive mean (W).
+    pub mean_w: f64,
+    /// Predictive standard deviation (W).
+    pub std_w: f64,
+}
+
+/// Summary of a predicted profile.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct PredictionSummary {
+    /// Time-weighted mean power (W).
+    pub mean_w: f64,
+    /// Peak mean power (W).
+    pub peak_w: f64,
+    /// Standard deviation at the peak (W).
+    pub peak_std_w: f64,
+    /// Energy over the profile (J).
+    pub energy_j: f64,
+}
+
+/// Predicts the electrical power of a planned trajectory. Object safe and `Send`.
+pub trait PowerPredictor: Send {
+    /// A short name for logs and tables.
+    fn name(&self) -> &str;
+    /// Write one estimate per knot into `out` (same length as `knots`).
+    fn predict(
+        &self,
+        knots: &[Knot],
+        out: &mut [PowerEstimate],
+    ) -> Result<PredictionSummary, CoreError>;
+}
+
+/// Check the buffer and the knots before predicting.
+pub fn check_inputs(knots: &[Knot], out: &[PowerEstimate]) -> Result<(), CoreError> {
+    if knots.len() != out.len() {
+        return Err(CoreError::BufferLength {
+            expected: knots.len(),
+            got: out.len(),
+        });
+    }
+    if knots.iter().any(|k| {
+        !(k.t_s.is_finite()
+            && k.position.is_finite()
+            && k.velocity.is_finite()
+            && k.acceleration.is_finite())
+    }) {
+        return Err(CoreError::NonFinite {
+            what: "planned trajectory knot",
+        });
+    }
+    Ok(())
+}
+
+/// Summarize a profile (trapezoidal energy over knot times).
+#[must_use]
+pub fn summarize(knots: &[Knot], est: &[PowerEstimate]) -> PredictionSummary {
+    let n = knots.len().min(est.len());
+    let mut s = PredictionSummary::default();
+    if n == 0 {
+        return s;
+    }
+    for k in 0..n {
+        if est[k].mean_w > s.peak_w || k == 0 {
+            s.peak_w = est[k].mean_w;
+            s.peak_std_w = est[k].std_w;
+        }
+    }
+    for k in 0..n.saturating_sub(1) {
+        let dt = knots[k + 1].t_s - knots[k].t_s;
+        s.energy_j += 0.5 * (est[k].mean_w + est[k + 1].mean_w) * dt;
+    }
+    let span = knots[n - 1].t_s - knots[0].t_s;
+    s.mean_w = if span > 0.0 {
+        s.energy_j / span
+    } else {
+        est[0].mean_w
+    };
+    s
+}
+
+/// Version of the per-knot feature layout ([`KnotFeatures::to_array`]). Bump it when
+/// the features change; model files record it.
+pub const FEATURE_SCHEMA_VERSION: u32 = 1;
+/// Number of per-knot features.
+pub const NUM_FEATURES: usize = 6;
+/// Feature names, in [`KnotFeatures::to_array`] order.
+pub const FEATURE_NAMES: [&str; NUM_FEATURES] = [
+    "speed_mps",
+    "acceleration_mps2",
+    "climb_rate_mps",
+    "curvature_per_m",
+    "trajectory_length_m",
+    "mean_curvature_per_m",
+];
+/// Below this speed a knot's curvature is taken as 0 (m/s), as in the metrics.
+pub const MIN_CURVATURE_SPEED_MPS: f64 = 0.5;
+
+/// The features of one knot of a plan: the knot's own and the trajectory's.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct KnotFeatures {
+    /// Speed (m/s): one of the paper's three.
+    pub speed_mps: f64,
+    /// Acceleration magnitude (m/s^2).
+    pub acceleration_mps2: f64,
+    /// Climb rate (m/s).
+    pub climb_rate_mps: f64,
+    /// Local |curvature| |v x a| / |v|^3 (1/m).
+    pub curvature_per_m: f64,
+    /// Trajectory length D (m): one of the paper's three.
+    pub trajectory_length_m: f64,
+    /// Trajectory mean |curvature| (1/m): one of the paper's three.
+    pub mean_curvature_per_m: f64,
+}
+
+impl KnotFeatures {
+    /// As an array in [`FEATURE_NAMES`] order.
+    #[must_use]
+    pub fn to_array(&self) -> [f64; NUM_FEATURES] {
+        [
+            self.speed_mps,
+            self.acceleration_mps2,
+            self.climb_rate_mps,
+            self.curvature_per_m,
+            self.trajectory_length_m,
+            self.mean_curvature_per_m,
+        ]
+    }
+}
+
+/// The paper's three trajectory features.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct TrajectoryFeatures {
+    /// Mean speed (m/s).
+    pub mean_speed_mps: f64,
+    /// Length D (m).
+    pub length_m: f64,
+    /// Mean |curvature| (1/m).
+    pub mean_curvature_per_m: f64,
+}
+
+/// Local |curvature| of a knot (1/m), 0 below [`MIN_CURVATURE_SPEED_MPS`].
+#[must_use]
+pub fn knot_curvature(k: &Knot) -> f64 {
+    let v = k.velocity.norm();
+    if v < MIN_CURVATURE_SPEED_MPS {
+        return 0.0;
+    }
+    k.velocity.cross(k.acceleration).norm() / (v * v * v)
+}
+
+/// The paper's three features of a trajectory.
+#[must_use]
+pub fn trajectory_features(knots: &[Knot]) -> TrajectoryFeatures {
+    let mut length = 0.0;
+    for w in knots.windows(2) {
+        length += w[1].position.distance(w[0].position);
+    }
+    let (mut sum_c, mut n_c, mut sum_v) = (0.0, 0usize, 0.0);
+    for k in knots {
+        let v = k.velocity.norm();
+        sum_v += v;
+        if v >= MIN_CURVATURE_SPEED_MPS {
+            sum_c += knot_curvature(k);
+            n_c += 1;
+        }
+    }
+    let n = knots.len().max(1) as f64;
+    TrajectoryFeatures {
+        mean_speed_mps: sum_v / n,
+        length_m: length,
+        mean_curvature_per_m: if n_c > 0 { sum_c / n_c as f64 } else { 0.0 },
+    }
+}
+
+/// Per-knot features of a trajectory into `out` (same length as `knots`).
+pub fn knot_features(
+    knots: &[Knot],
+    out: &mut [KnotFeatures],
+) -> Result<TrajectoryFeatures, CoreError> {
+    if knots.len() != out.len() {
+        return Err(CoreError::BufferLength {
+            expected: knots.len(),
+            got: out.len(),
+        });
+    }
+    let tf = trajectory_features(knots);
+    for (k, f) in knots.iter().zip(out.iter_mut()) {
+        *f = KnotFeatures {
+            speed_mps: k.velocity.norm(),
+            acceleration_mps2: k.acceleration.norm(),
+            climb_rate_mps: k.velocity.z,
+            curvature_per_m: knot_curvature(k),
+            trajectory_length_m: tf.length_m,
+            mean_curvature_per_m: tf.mean_curvature_per_m,
+        };
+    }
+    Ok(tf)
+}
+
+/// The paper's label model: `P = P~ + 1e-4 |C| + 2e-5 D mean|C|` (W), with `P~` the
+/// physics power, `|C|` the knot's curvature, `D` the trajectory length.
+#[must_use]
+pub fn paper_label_w(
+    physics_w: f64,
+    curvature_per_m: f64,
+    length_m: f64,
+    mean_curvature_per_m: f64,
+) -> f64 {
+    physics_w + 1e-4 * curvature_per_m.abs() + 2e-5 * length_m * mean_curvature_per_m.abs()
+}
+
+/// A physics predictor: the power model on the plan in still air, with a standard
+/// deviation from a stated model error, `sqrt((rel * mean)^2 + abs^2)`.
+#[derive(Clone, Copy, Debug)]
+pub struct PhysicsPredictor<M> {
+    model: M,
+    /// Relative model error (fraction of the mean). Default 0.08.
+    pub relative_error: f64,
+    /// Absolute model error (W). Default 3.
+    pub absolute_error_w: f64,
+}
+
+impl<M: PowerModel> PhysicsPredictor<M> {
+    /// A predictor with the default model error (8 % + 3 W).
+    #[must_use]
+    pub fn new(model: M) -> Self {
+        PhysicsPredictor {
+            model,
+            relative_error: 0.08,
+            absolute_error_w: 3.0,
+        }
+    }
+    /// A predictor with a stated model error.
+    #[must_use]
+    pub fn with_error(model: M, relative_error: f64, absolute_error_w: f64) -> Self {
+        PhysicsPredictor {
+            model,
+            relative_error,
+            absolute_error_w,
+        }
+    }
+}
+
+impl<M: PowerModel + Send> PowerPredictor for PhysicsPredictor<M> {
+    fn name(&self) -> &str {
+        "physics"
+    }
+    fn predict(
+        &self,
+        knots: &[Knot],
+        out: &mut [PowerEstimate],
+    ) -> Result<PredictionSummary, CoreError> {
+        check_inputs(knots, out)?;
+        for (k, o) in knots.iter().zip(out.iter_mut()) {
+            let s = FlightState {
+                velocity: k.velocity,
+                acceleration: k.acceleration,
+                wind: Vec3::ZERO,
+            };
+            let mean = self.model.power_w(&s);
+            let r = self.relative_error * mean;
+            *o = PowerEstimate {
+                mean_w: mean,
+                std_w: sqrt(r * r + self.absolute_error_w * self.absolute_error_w),
+            };
+        }
+        Ok(summarize(knots, out))
+    }
+}
+
+/// The oracle predictor (for ablations): the power model on the plan with the
+/// mission's actual wind, and a fixed (default zero) standard deviation.
+#[derive(Clone, Copy, Debug)]
+pub struct OraclePredictor<M, W> {
+    model: M,
+    wind: W,
+    /// Standard deviation reported (W). Default 0.
+    pub std_w: f64,
+}
+
+impl<M: PowerModel, W: WindField> OraclePredictor<M, W> {
+    /// An oracle over a model and the mission's wind field.
+    #[must_use]
+    pub fn new(model: M, wind: W) -> Self {
+        OraclePredictor {
+            model,
+            wind,
+            std_w: 0.0,
+        }
+    }
+}
+
+impl<M: PowerModel + Send, W: WindField + Send> PowerPredictor for OraclePredictor<M, W> {
+    fn name(&self) -> &str {
+        "oracle"
+    }
+    fn predict(
+        &self,
+        knots: &[Knot],
+        out: &mut [PowerEstimate],
+    ) -> Result<PredictionSummary, CoreError> {
+        check_inputs(knots, out)?;
+        for (k, o) in knots.iter().zip(out.iter_mut()) {
+            let wind = self.wind.wind_at(k.t_s, k.position);
+            let s = FlightState {
+                velocity: k.velocity,
+                acceleration: k.acceleration,
+                wind,
+            };
+            *o = PowerEstimate {
+                mean_w: self.model.power_w(&s),
+                std_w: self.std_w,
+            };
+        }
+        Ok(summarize(knots, out))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::propulsion::LiuModel;
+    use crate::wind::NoWind;
+
+    fn line(n: usize, speed: f64) -> [Knot; 8] {
+        let mut k = [Knot::default(); 8];
+        for (i, kn) in k.iter_mut().enumerate().take(n) {
+            let t = i as f64 * 0.5;
+            *kn = Knot {
+                t_s: t,
+                position: Vec3::new(speed * t, 0.0, 10.0),
+                velocity: Vec3::new(speed, 0.0, 0.0),
+                acceleration: Vec3::ZERO,
+            };
+        }
+        k
+    }
+
+    #[test]
+    fn physics_predictor_is_object_safe_and_summarizes() {
+        let p: &dyn PowerPredictor = &PhysicsPredictor::new(LiuModel::iris_plus(0.9));
+        let k = line(8, 5.0);
+        let mut out = [PowerEstimate::default(); 8];
+        let s = p.predict(&k, &mut out).unwrap();
+        assert!(s.mean_w > 70.0 && s.mean_w < 100.0);
+        assert!(out.iter().all(|e| e.std_w > 3.0));
+        assert!((s.energy_j - s.mean_w * 3.5).abs() < 1e-9);
+        let mut short = [PowerEstimate::default(); 3];
+        assert!(p.predict(&k, &mut short).is_err());
+    }
+
+    #[test]
+    fn oracle_in_still_air_equals_physics_mean() {
+        let m = LiuModel::iris_plus(0.9);
+        let k = line(8, 4.0);
+        let mut a = [PowerEstimate::default(); 8];
+        let mut b = [PowerEstimate::default(); 8];
+        PhysicsPredictor::new(m).predict(&k, &mut a).unwrap();
+        OraclePredictor::new(m, NoWind).predict(&k, &mut b).unwrap();
+        for (x, y) in a.iter().zip(&b) {
+            assert_eq!(x.mean_w, y.mean_w);
+        }
+    }
+
+    #[test]
+    fn features_of_a_turn() {
+        // Circular motion of radius 5 m at 3 m/s: curvature 0.2 1/m.
+        let r = 5.0;
+        let v = 3.0;
+        let mut k = [Knot::default(); 16];
+        for (i, kn) in k.iter_mut().enumerate() {
+            let th = i as f64 * 0.1;
+            let w = v / r;
+            let (s, c) = (libm::sin(w * th), libm::cos(w * th));
+            *kn = Knot {
+                t_s: th,
+                position: Vec3::new(r * c, r * s, 10.0),
+                velocity: Vec3::new(-v * s, v * c, 0.0),
+                acceleration: Vec3::new(-v * w * c, -v * w * s, 0.0),
+            };
+        }
+        let mut f = [KnotFeatures::default(); 16];
+        let tf = knot_features(&k, &mut f).unwrap();
+        assert!((tf.mean_curvature_per_m - 0.2).abs() < 1e-12);
+        assert!((f[3].curvature_per_m - 0.2).abs() < 1e-12);
+        assert!((tf.mean_speed_mps - 3.0).abs() < 1e-12);
+        let label = paper_label_w(80.0, 0.2, tf.length_m, 0.2);
+        assert!(label > 80.0 && label < 80.001);
+    }
+}

@@ -1,0 +1,26 @@
+//! Dataset samples for learned power predictors: one sample per knot of a planned
+//! trajectory (DESIGN.md section 6), grouped by trajectory.
+
+use crate::predictor::KnotFeatures;
+
+/// One labelled knot of a planned trajectory.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct PowerSample {
+    /// Trajectory the knot belongs to (samples of one trajectory form one graph).
+    pub trajectory_id: u64,
+    /// Knot index within the trajectory.
+    pub knot_index: u32,
+    /// Knot time relative to the trajectory's start (s).
+    pub t_s: f64,
+    /// Knot position (m, ENU).
+    pub position: [f64; 3],
+    /// Features of the knot.
+    pub features: KnotFeatures,
+    /// Physics power of the plan in still air, P~ (W).
+    pub physics_w: f64,
+    /// The paper's label `P~ + 1e-4 |C| + 2e-5 D mean|C|` (W).
+    pub paper_label_w: f64,
+    /// Power measured when the plan was flown in the simulator (W).
+    pub simulated_w: f64,
+}

@@ -1,0 +1,232 @@
+//! Ultracapacitor / Li-ion capacitor: a capacitance `C` behind an equivalent series
+//! resistance, usable between `v_min` and `v_max`. Usable energy
+//! `1/2 C (v_max^2 - v_min^2)`; state of charge is the usable-energy fraction,
+//! `(V^2 - v_min^2) / (v_max^2 - v_min^2)`, a function of the voltage.
+
+use crate::battery::SourceStep;
+use crate::error::{CoreError, positive, within};
+use crate::math::sqrt;
+
+/// Capacitor parameters. Defaults: the AEPS paper's 1000 F Li-ion capacitor, 2.2-3.8 V,
+/// 2 mOhm, limited to 300 W at the bus (x10-scaled peak; DESIGN.md section 4),
+/// starting at SOC 0.3.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
+pub struct UltracapacitorConfig {
+    /// Capacitance (F). Default 1000.
+    pub capacitance_f: f64,
+    /// Equivalent series resistance (ohm). Default 0.002.
+    pub esr_ohm: f64,
+    /// Lowest usable voltage (V). Default 2.2.
+    pub min_voltage_v: f64,
+    /// Highest voltage (V). Default 3.8.
+    pub max_voltage_v: f64,
+    /// Most power delivered to (or taken from) the bus after its converter (W). Default 300.
+    pub max_power_w: f64,
+    /// Most current either way (A). Default 200.
+    pub max_current_a: f64,
+    /// Initial state of charge (usable-energy fraction, [0, 1]). Default 0.3.
+    pub initial_soc: f64,
+    /// DC/DC converter efficiency between capacitor and bus (0, 1]. Default 0.97.
+    pub converter_efficiency: f64,
+}
+
+impl Default for UltracapacitorConfig {
+    fn default() -> Self {
+        UltracapacitorConfig {
+            capacitance_f: 1000.0,
+            esr_ohm: 0.002,
+            min_voltage_v: 2.2,
+            max_voltage_v: 3.8,
+            max_power_w: 300.0,
+            max_current_a: 200.0,
+            initial_soc: 0.3,
+            converter_efficiency: 0.97,
+        }
+    }
+}
+
+impl UltracapacitorConfig {
+    /// Check every parameter.
+    pub fn validate(&self) -> Result<(), CoreError> {
+        positive("power.ultracapacitor.capacitance_f", self.capacitance_f)?;
+        positive("power.ultracapacitor.esr_ohm", self.esr_ohm)?;
+        positive("power.ultracapacitor.min_voltage_v", self.min_voltage_v)?;
+        positive("power.ultracapacitor.max_power_w", self.max_power_w)?;
+        positive("power.ultracapacitor.max_current_a", self.max_current_a)?;
+        within(
+            "power.ultracapacitor.initial_soc",
+            "in [0, 1]",
+            self.initial_soc,
+            0.0,
+            1.0,
+        )?;
+        within(
+            "power.ultracapacitor.converter_efficiency",
+            "in (0, 1]",
+            self.converter_efficiency,
+            1e-6,
+            1.0,
+        )?;
+        if !(self.max_voltage_v > self.min_voltage_v) || !self.max_voltage_v.is_finite() {
+            return Err(CoreError::OutOfRange {
+                field: "power.ultracapacitor.max_voltage_v",
+                expected: "> min_voltage_v",
+                value: self.max_voltage_v,
+            });
+        }
+        Ok(())
+    }
+    /// Usable energy between the voltage limits (J).
+    #[must_use]
+    pub fn usable_energy_j(&self) -> f64 {
+        0.5 * self.capacitance_f
+            * (self.max_voltage_v * self.max_voltage_v - self.min_voltage_v * self.min_voltage_v)
+    }
+}
+
+/// A Li-ion capacitor / ultracapacitor.
+#[derive(Clone, Copy, Debug)]
+pub struct Ultracapacitor {
+    cfg: UltracapacitorConfig,
+    v: f64,
+}
+
+impl Ultracapacitor {
+    /// A capacitor at its initial SOC.
+    pub fn new(cfg: UltracapacitorConfig) -> Result<Self, CoreError> {
+        cfg.validate()?;
+        let mut c = Ultracapacitor {
+            cfg,
+            v: cfg.min_voltage_v,
+        };
+        c.set_soc(cfg.initial_soc);
+        Ok(c)
+    }
+    /// The parameters.
+    #[must_use]
+    pub fn config(&self) -> &UltracapacitorConfig {
+        &self.cfg
+    }
+    /// Set the state of charge (clamped to [0, 1]); for tests and scenario setups.
+    pub fn set_soc(&mut self, soc: f64) {
+        let s = soc.clamp(0.0, 1.0);
+        let lo = self.cfg.min_voltage_v * self.cfg.min_voltage_v;
+        let hi = self.cfg.max_voltage_v * self.cfg.max_voltage_v;
+        self.v = sqrt(lo + s * (hi - lo));
+    }
+    /// Open-circuit voltage of the capacitance (V).
+    #[must_use]
+    pub fn voltage_v(&self) -> f64 {
+        self.v
+    }
+    /// State of charge from the voltage, [0, 1].
+    #[must_use]
+    pub fn soc(&self) -> f64 {
+        let lo = self.cfg.min_voltage_v * self.cfg.min_voltage_v;
+        let hi = self.cfg.max_voltage_v * self.cfg.max_voltage_v;
+        ((self.v * self.v - lo) / (hi - lo)).clamp(0.0, 1.0)
+    }
+    /// Usable energy stored above `min_voltage_v` (J).
+    #[must_use]
+    pub fn energy_j(&self) -> f64 {
+        0.5 * self.cfg.capacitance_f
+            * (self.v * self.v - self.cfg.min_voltage_v * self.cfg.min_voltage_v).max(0.0)
+    }
+    /// Energy that can still be stored (J).
+    #[must_use]
+    pub fn headroom_j(&self) -> f64 {
+        (self.cfg.usable_energy_j() - self.energy_j()).max(0.0)
+    }
+    fn max_discharge_current(&self, dt_s: f64) -> f64 {
+        let i_v = ((self.v - self.cfg.min_voltage_v) * self.cfg.capacitance_f / dt_s).max(0.0);
+        self.cfg
+            .max_current_a
+            .min(i_v)
+            .min(self.v / (2.0 * self.cfg.esr_ohm))
+    }
+    fn max_charge_current(&self, dt_s: f64) -> f64 {
+        let i_v = ((self.cfg.max_voltage_v - self.v) * self.cfg.capacitance_f / dt_s).max(0.0);
+        self.cfg.max_current_a.min(i_v)
+    }
+    /// Most terminal power (W) it can deliver over the next step.
+    #[must_use]
+    pub fn max_discharge_terminal_w(&self, dt_s: f64) -> f64 {
+        let i = self.max_discharge_current(dt_s);
+        (i * (self.v - i * self.cfg.esr_ohm)).max(0.0)
+    }
+    /// Most terminal power (W, positive) it can absorb over the next step.
+    #[must_use]
+    pub fn max_charge_terminal_w(&self, dt_s: f64) -> f64 {
+        let i = self.max_charge_current(dt_s);
+        i * (self.v + i * self.cfg.esr_ohm)
+    }
+
+    /// Step with a requested terminal power (W, `> 0` discharge, `< 0` charge), clipped
+    /// to the limits. The current is constant over the step; the reported terminal
+    /// power uses the mean capacitance voltage, so stored energy change + ESR loss +
+    /// delivered energy balance exactly.
+    pub fn step_power(&mut self, request_w: f64, dt_s: f64) -> SourceStep {
+        // The mean voltage over the step drops by I dt / (2 C): solving with that as an
+        // extra resistance makes the delivered power equal the request.
+        let r = self.cfg.esr_ohm + dt_s / (2.0 * self.cfg.capacitance_f);
+        let v = self.v;
+        let i = if !request_w.is_finite() || request_w == 0.0 {
+            0.0
+        } else if request_w > 0.0 {
+            let disc = (v * v - 4.0 * r * request_w).max(0.0);
+            ((v - sqrt(disc)) / (2.0 * r)).min(self.max_discharge_current(dt_s))
+        } else {
+            let disc = v * v - 4.0 * r * request_w;
+            ((v - sqrt(disc)) / (2.0 * r)).max(-self.max_charge_current(dt_s))
+        };
+        let v_end = (v - i * dt_s / self.cfg.capacitance_f)
+            .clamp(self.cfg.min_voltage_v, self.cfg.max_voltage_v);
+        // Use the exact mean voltage of the (possibly clamped) path for the books.
+        let i_eff = (v - v_end) * self.cfg.capacitance_f / dt_s;
+        let v_mean = 0.5 * (v + v_end);
+        self.v = v_end;
+        let esr = self.cfg.esr_ohm;
+        SourceStep {
+            terminal_w: i_eff * v_mean - i_eff * i_eff * esr,
+            current_a: i_eff,
+            loss_w: i_eff * i_eff * esr,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn usable_energy_and_soc() {
+        let c = Ultracapacitor::new(UltracapacitorConfig::default()).unwrap();
+        assert!((c.config().usable_energy_j() - 4800.0).abs() < 1e-9);
+        assert!((c.soc() - 0.3).abs() < 1e-12);
+        assert!((c.energy_j() - 1440.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn energy_books_close() {
+        let mut c = Ultracapacitor::new(UltracapacitorConfig::default()).unwrap();
+        let e0 = c.energy_j();
+        let s = c.step_power(250.0, 0.01);
+        let de = e0 - c.energy_j();
+        assert!((de - (s.terminal_w + s.loss_w) * 0.01).abs() < 1e-9);
+        assert!((s.terminal_w - 250.0).abs() < 0.1);
+    }
+
+    #[test]
+    fn stops_at_min_voltage() {
+        let mut c = Ultracapacitor::new(UltracapacitorConfig {
+            initial_soc: 0.0,
+            ..Default::default()
+        })
+        .unwrap();
+        let s = c.step_power(100.0, 0.01);
+        assert_eq!(s.terminal_w, 0.0);
+        assert!(c.voltage_v() >= 2.2);
+    }
+}

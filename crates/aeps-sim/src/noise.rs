@@ -1,0 +1,148 @@
+//! Counter-based randomness: pure functions of a key, no generator state.
+//!
+//! Every random quantity in the simulator is a function of *what* it is for, never of
+//! how many draws came before it. Two flavours:
+//!
+//! - [`entity_rng`]: a ChaCha8 generator seeded from `(seed, stream, entity index)`, for
+//!   the handful of parameters of one world entity (a building, a vehicle, ...). Adding
+//!   a vehicle does not change any other vehicle; two missions in the same world see the
+//!   same parameters whatever they do.
+//! - [`gaussian`] / [`uniform`]: a value straight from a SplitMix64 hash of
+//!   `(seed, stream, a, b)`, for per-sample noise such as lidar range noise keyed by
+//!   `(scan index, ray index)`.
+//!
+//! The stream ids in [`stream`] keep the different uses of one master seed apart.
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+/// Stream ids: one per use of the seed, so no two uses share random numbers.
+pub mod stream {
+    /// Patrol route turns.
+    pub const ROUTE: u64 = 0x524f_5554;
+    /// Building lots (entity index = block-major lot index).
+    pub const BUILDINGS: u64 = 0x4255_494c;
+    /// Vehicles (entity index = vehicle index).
+    pub const VEHICLES: u64 = 0x5645_4849;
+    /// Falling objects (entity index = object index).
+    pub const FALLING_OBJECTS: u64 = 0x4641_4c4c;
+    /// Other UAVs (entity index = UAV index).
+    pub const OTHER_UAVS: u64 = 0x5541_5653;
+    /// Lidar range noise (keyed by scan index and ray index).
+    pub const LIDAR_RANGE: u64 = 0x4c49_4441;
+}
+
+/// The SplitMix64 finalizer (Steele, Lea & Flood 2014): a bijective 64-bit mixer with
+/// good avalanche, used as the hash behind every counter-based draw.
+#[inline]
+#[must_use]
+pub const fn splitmix64(x: u64) -> u64 {
+    let mut z = x.wrapping_add(0x9e37_79b9_7f4a_7c15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
+}
+
+/// Hash of a four-part key. Each part goes through the mixer in turn, so
+/// `(seed, stream, a, b)` and any permutation of it give unrelated values.
+#[inline]
+#[must_use]
+pub const fn hash4(seed: u64, stream: u64, a: u64, b: u64) -> u64 {
+    let h = splitmix64(seed);
+    let h = splitmix64(h ^ stream);
+    let h = splitmix64(h ^ a);
+    splitmix64(h ^ b)
+}
+
+/// Maps a hash to a uniform value in `[0, 1)` with 53 random bits.
+#[inline]
+#[must_use]
+pub fn unit_interval(h: u64) -> f64 {
+    (h >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+}
+
+/// A uniform draw in `[0, 1)` keyed by `(seed, stream, a, b)`.
+#[inline]
+#[must_use]
+pub fn uniform(seed: u64, stream: u64, a: u64, b: u64) -> f64 {
+    unit_interval(hash4(seed, stream, a, b))
+}
+
+/// A standard normal draw keyed by `(seed, stream, a, b)` (Box-Muller on two hashes of
+/// the key). Pure: the same key always gives the same value.
+#[inline]
+#[must_use]
+pub fn gaussian(seed: u64, stream: u64, a: u64, b: u64) -> f64 {
+    let h = hash4(seed, stream, a, b);
+    // u1 in (0, 1] so the logarithm is finite; u2 from a second, independent hash.
+    let u1 = ((h >> 11) + 1) as f64 * (1.0 / (1u64 << 53) as f64);
+    let u2 = unit_interval(splitmix64(h ^ 0x6a09_e667_f3bc_c909));
+    (-2.0 * u1.ln()).sqrt() * (core::f64::consts::TAU * u2).cos()
+}
+
+/// A ChaCha8 generator for one entity, seeded from a hash of `(seed, stream, index)`.
+///
+/// The 256-bit ChaCha key is four successive SplitMix64 outputs of the hashed key.
+#[must_use]
+pub fn entity_rng(seed: u64, stream: u64, index: u64) -> ChaCha8Rng {
+    let mut key = [0u8; 32];
+    let mut h = hash4(seed, stream, index, 0);
+    for chunk in key.chunks_exact_mut(8) {
+        h = splitmix64(h);
+        chunk.copy_from_slice(&h.to_le_bytes());
+    }
+    ChaCha8Rng::from_seed(key)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::Rng;
+
+    #[test]
+    fn splitmix_reference_values() {
+        // First outputs of the reference SplitMix64 generator seeded with 0: the
+        // generator adds the golden gamma before mixing, exactly as `splitmix64(0)`.
+        assert_eq!(splitmix64(0), 0xe220_a839_7b1d_cdaf);
+        assert_eq!(splitmix64(0x9e37_79b9_7f4a_7c15), 0x6e78_9e6a_a1b9_65f4);
+    }
+
+    #[test]
+    fn keys_are_order_sensitive_and_pure() {
+        assert_eq!(hash4(1, 2, 3, 4), hash4(1, 2, 3, 4));
+        assert_ne!(hash4(1, 2, 3, 4), hash4(1, 2, 4, 3));
+        assert_ne!(hash4(1, 2, 3, 4), hash4(2, 1, 3, 4));
+    }
+
+    #[test]
+    fn gaussian_moments() {
+        let n = 200_000u64;
+        let (mut s1, mut s2) = (0.0, 0.0);
+        for i in 0..n {
+            let g = gaussian(7, stream::LIDAR_RANGE, i / 1000, i % 1000);
+            s1 += g;
+            s2 += g * g;
+        }
+        let mean = s1 / n as f64;
+        let var = s2 / n as f64 - mean * mean;
+        assert!(mean.abs() < 0.01, "mean {mean}");
+        assert!((var - 1.0).abs() < 0.02, "variance {var}");
+    }
+
+    #[test]
+    fn uniform_in_unit_interval() {
+        for i in 0..10_000 {
+            let u = uniform(3, 4, i, 0);
+            assert!((0.0..1.0).contains(&u));
+        }
+    }
+
+    #[test]
+    fn entity_rngs_are_independent_of_each_other() {
+        let a: u64 = entity_rng(5, stream::VEHICLES, 0).random();
+        let b: u64 = entity_rng(5, stream::VEHICLES, 1).random();
+        let a2: u64 = entity_rng(5, stream::VEHICLES, 0).random();
+        assert_eq!(a, a2);
+        assert_ne!(a, b);
+    }
+}
