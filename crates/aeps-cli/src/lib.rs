@@ -1,1 +1,2 @@
 //! aeps-cli
+pub mod mcap_log;

@@ -1,1 +1,60 @@
-//! aeps-nn
+//! # aeps-nn: learned power predictors of planned trajectories
+//!
+//! burn (`=0.22.1`, pure-Rust `flex` CPU backend) models that predict the electrical
+//! power of each knot of a planned trajectory with a standard deviation, behind
+//! aeps-core's [`PowerPredictor`] trait (DESIGN.md section 6). No burn type appears in
+//! this crate's public API.
+//!
+//! - [`dataset`]: labelled knots ([`PowerSample`]), their stable CSV format, grouping
+//!   by trajectory and a seeded split; [`Label`] picks the training target.
+//! - [`synthetic`]: seeded random plans labelled with the Liu physics power and a
+//!   simulated power of known bias and noise (test and bench data).
+//! - [`bnn`]: the Bayesian MLP (Bayes by Backprop, learned noise variance), predicted
+//!   with Monte Carlo weight sets drawn once and a hand-written forward pass.
+//! - [`gnn`]: a GraphSAGE-like network over the trajectory's chain of waypoints.
+//! - [`model_file`]: one versioned JSON file per model.
+//! - [`eval`]: MAE, RMSE, max error, NLL and 95 % coverage against the simulated power.
+//!
+//! Determinism: every random draw takes a ChaCha stream derived from the config's
+//! seed; training runs on a one-thread pool; inference is a plain single-threaded
+//! loop. Training twice on the same data gives bit-identical weights.
+//!
+//! ```no_run
+//! use aeps_nn::{BnnTrainConfig, SyntheticConfig, evaluate, train_bnn};
+//!
+//! let data = SyntheticConfig::default().generate()?;
+//! let (bnn, report) = train_bnn(&data, &BnnTrainConfig::default())?;
+//! println!("stopped after {} epochs", report.epochs);
+//! bnn.save("bnn.json")?;
+//! let m = evaluate(&bnn, &data)?;
+//! println!("MAE {:.2} W", m.mae_w);
+//! # Ok::<(), aeps_nn::NnError>(())
+//! ```
+//!
+//! [`PowerPredictor`]: aeps_core::predictor::PowerPredictor
+//! [`PowerSample`]: aeps_core::sample::PowerSample
+
+pub mod bnn;
+pub mod dataset;
+mod error;
+pub mod eval;
+pub mod gnn;
+mod kernel;
+mod layout;
+pub mod model_file;
+mod normalization;
+mod rng;
+pub mod synthetic;
+mod training;
+
+pub use bnn::{BnnPredictor, BnnTrainConfig, train_bnn, train_bnn_with_validation};
+pub use dataset::{Dataset, DatasetSplit, Label, SplitConfig, reconstruct_knots};
+pub use error::{NnError, REBUILD_COMMAND};
+pub use eval::{
+    ConstantPredictor, EvalMetrics, PaperComparison, comparison_table, evaluate,
+    evaluate_stored_physics, paper_comparison,
+};
+pub use gnn::{GnnPredictor, GnnTrainConfig, train_gnn, train_gnn_with_validation};
+pub use model_file::{ModelKind, load_predictor, model_kind};
+pub use synthetic::SyntheticConfig;
+pub use training::TrainReport;

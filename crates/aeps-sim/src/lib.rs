@@ -1,1 +1,17 @@
-//! aeps-sim
+//! # aeps-sim: the world AEPS missions fly in
+//!
+//! A rapier3d community of buildings, vehicles, falling objects and other UAVs
+//! ([`world`]), a 3D lidar ([`lidar`]) and a tracker ([`tracker`]) through which alone
+//! the planner ([`planner`]) learns of obstacles, UAV dynamics limited by the power the
+//! bus delivers ([`uav`]), scenario files ([`scenario`]) and the mission loop
+//! ([`mission`]). It writes no files: telemetry goes through [`telemetry`].
+pub mod lidar;
+pub mod noise;
+pub mod route;
+pub mod tracker;
+pub mod world;
+pub mod mission;
+pub mod planner;
+pub mod scenario;
+pub mod telemetry;
+pub mod uav;

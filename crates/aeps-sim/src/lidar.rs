@@ -519,11 +519,11 @@ impl StaticScene {
             let (s, e) = (self.cell_start[c] as usize, self.cell_start[c + 1] as usize);
             for &k in &self.cell_items[s..e] {
                 let b = &self.boxes[k as usize];
-                if let Some(t) = slab_inv(o, d, inv, b, best) {
-                    if best_id.is_none() || t < best {
-                        best = t;
-                        best_id = Some(b.id);
-                    }
+                if let Some(t) = slab_inv(o, d, inv, b, best)
+                    && (best_id.is_none() || t < best)
+                {
+                    best = t;
+                    best_id = Some(b.id);
                 }
             }
             let t_cell_exit = t_next_x.min(t_next_y);

@@ -1,0 +1,735 @@
+//! Graph neural network power predictor over the trajectory's waypoint graph.
+//!
+//! - Graph: one node per knot; edges between consecutive knots, both directions (a
+//!   chain). Node inputs ([`GNN_INPUTS`]): the knot's [`KnotFeatures`] (speed,
+//!   |acceleration|, climb rate, |curvature|, the trajectory's length and mean
+//!   |curvature|) and its position relative to the first knot (m), standardized with
+//!   the training set's statistics.
+//! - Network (hidden width H, default 32): an encoder `h = relu(x W_e + b_e)`, then
+//!   `rounds` (default 2) of GraphSAGE-style message passing with mean aggregation,
+//!   `h = relu(h W_self + b + mean_{j in N(i)} h_j W_nb)` (computed with shifted copies
+//!   of the node matrix since the graph is a chain), then mean pooling over the graph
+//!   and a readout per node `r = relu(h W_rn + b_rn + pool(h) W_rg)`,
+//!   `out = r W_o + b_o` = (mean, log noise variance) of the standardized power.
+//! - Training: Adam on the Gaussian NLL, batches of whole trajectories of about
+//!   `batch_size` knots (1100), early stopping on the validation NLL, all randomness
+//!   from ChaCha streams of `seed`, on one thread (bit-identical reruns).
+//! - Prediction: a hand-written f32 forward pass over the plain weights (mean and
+//!   standard deviation `sqrt(exp(log variance))` per knot).
+
+use std::path::Path;
+
+use aeps_core::CoreError;
+use aeps_core::predictor::{
+    Knot, KnotFeatures, NUM_FEATURES, PowerEstimate, PowerPredictor, PredictionSummary,
+    check_inputs, knot_features, summarize,
+};
+use aeps_core::sample::PowerSample;
+use burn::Tensor;
+use burn::config::Config;
+use burn::module::{Module, Param};
+use burn::optim::{AdamConfig, GradientsParams};
+use burn::tensor::Device;
+use burn::tensor::activation::relu;
+use rand::seq::SliceRandom;
+use serde::{Deserialize, Serialize};
+
+use crate::NnError;
+use crate::dataset::{Dataset, Label, SplitConfig};
+use crate::kernel::{DenseLayer, MAX_WIDTH};
+use crate::layout::ParamLayout;
+use crate::model_file::{self, ModelKind, NamedTensor};
+use crate::normalization::Normalization;
+use crate::rng::{Stream, rng_for};
+use crate::training::{
+    EarlyStopping, LOG_VAR_MAX, LOG_VAR_MIN, TrainReport, gaussian_nll, scalar, single_threaded,
+    tensor1, tensor2, to_vec,
+};
+
+/// Node inputs: the knot features and the position relative to the first knot.
+pub const GNN_INPUTS: usize = NUM_FEATURES + 3;
+
+/// Hyperparameters of the GNN (serde; unknown fields are refused).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct GnnTrainConfig {
+    /// Hidden width of every layer. Default 32.
+    pub hidden: usize,
+    /// Rounds of message passing. Default 2.
+    pub rounds: usize,
+    /// Training target. Default `simulated`.
+    pub label: Label,
+    /// Adam learning rate. Default 0.005.
+    pub learning_rate: f64,
+    /// Knots per batch (whole trajectories are packed up to it). Default 1100.
+    pub batch_size: usize,
+    /// Most epochs. Default 2000.
+    pub max_epochs: usize,
+    /// Epochs without a better validation loss before stopping. Default 100.
+    pub patience: usize,
+    /// Share of the trajectories [`train_gnn`] holds out for validation. Default 0.15.
+    pub validation_fraction: f64,
+    /// Seed of every random stream (split, init, batches). Default 0.
+    pub seed: u64,
+}
+
+impl Default for GnnTrainConfig {
+    fn default() -> Self {
+        GnnTrainConfig {
+            hidden: 32,
+            rounds: 2,
+            label: Label::Simulated,
+            learning_rate: 0.005,
+            batch_size: 1100,
+            max_epochs: 2000,
+            patience: 100,
+            validation_fraction: 0.15,
+            seed: 0,
+        }
+    }
+}
+
+impl GnnTrainConfig {
+    /// Check every field.
+    pub fn check(&self) -> Result<(), NnError> {
+        if !(1..=MAX_WIDTH).contains(&self.hidden) {
+            return Err(NnError::config("hidden", "in 1..=256", self.hidden));
+        }
+        if self.rounds > 16 {
+            return Err(NnError::config("rounds", "in 0..=16", self.rounds));
+        }
+        if !(self.learning_rate.is_finite() && self.learning_rate > 0.0) {
+            return Err(NnError::config(
+                "learning_rate",
+                "a finite number > 0",
+                self.learning_rate,
+            ));
+        }
+        if self.batch_size == 0 {
+            return Err(NnError::config("batch_size", ">= 1", 0));
+        }
+        if self.max_epochs == 0 {
+            return Err(NnError::config("max_epochs", ">= 1", 0));
+        }
+        if !(self.validation_fraction > 0.0 && self.validation_fraction < 1.0) {
+            return Err(NnError::config(
+                "validation_fraction",
+                "in (0, 1)",
+                self.validation_fraction,
+            ));
+        }
+        Ok(())
+    }
+
+    fn burn_config(&self) -> GnnConfig {
+        GnnConfig::new(GNN_INPUTS, self.hidden, self.rounds, self.seed)
+            .with_learning_rate(self.learning_rate)
+            .with_batch_size(self.batch_size)
+            .with_max_epochs(self.max_epochs)
+            .with_patience(self.patience)
+    }
+}
+
+/// The burn configuration of the network and its training (seed included).
+#[derive(Config, Debug)]
+pub(crate) struct GnnConfig {
+    /// Node inputs.
+    pub n_inputs: usize,
+    /// Hidden width.
+    pub hidden: usize,
+    /// Message-passing rounds.
+    pub rounds: usize,
+    /// Seed.
+    pub seed: u64,
+    /// Adam learning rate.
+    #[config(default = 0.005)]
+    pub learning_rate: f64,
+    /// Knots per batch.
+    #[config(default = 1100)]
+    pub batch_size: usize,
+    /// Most epochs.
+    #[config(default = 2000)]
+    pub max_epochs: usize,
+    /// Early-stopping patience (epochs).
+    #[config(default = 100)]
+    pub patience: usize,
+}
+
+/// The layers of the GNN in its flat parameter vector.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct GnnLayout {
+    pub(crate) params: ParamLayout,
+    rounds: usize,
+}
+
+const ENCODER: usize = 0;
+
+impl GnnLayout {
+    pub(crate) fn new(n_inputs: usize, hidden: usize, rounds: usize) -> Self {
+        let mut p = ParamLayout::default();
+        p.push("encoder", n_inputs, hidden, true);
+        for r in 0..rounds {
+            p.push(&format!("round{r}.self"), hidden, hidden, true);
+            p.push(&format!("round{r}.neighbour"), hidden, hidden, false);
+        }
+        p.push("readout.node", hidden, hidden, true);
+        p.push("readout.graph", hidden, hidden, false);
+        p.push("output", hidden, 2, true);
+        GnnLayout { params: p, rounds }
+    }
+    fn self_layer(r: usize) -> usize {
+        1 + 2 * r
+    }
+    fn neighbour_layer(r: usize) -> usize {
+        2 + 2 * r
+    }
+    fn readout_node(&self) -> usize {
+        1 + 2 * self.rounds
+    }
+    fn readout_graph(&self) -> usize {
+        2 + 2 * self.rounds
+    }
+    fn output(&self) -> usize {
+        3 + 2 * self.rounds
+    }
+
+    /// burn's forward pass over a batch of graphs.
+    fn forward(&self, w: &Tensor<1>, b: &GraphBatch) -> Tensor<2> {
+        let p = &self.params;
+        let mut h = relu(p.apply(w, ENCODER, b.x.clone()));
+        for r in 0..self.rounds {
+            let nb = b.neighbour_mean(h.clone());
+            h = relu(p.apply(w, Self::self_layer(r), h) + p.apply(w, Self::neighbour_layer(r), nb));
+        }
+        let pooled = b.pool.clone().matmul(h.clone());
+        let graph_term = b.broadcast.clone().matmul(p.apply(w, self.readout_graph(), pooled));
+        let r = relu(p.apply(w, self.readout_node(), h) + graph_term);
+        p.apply(w, self.output(), r)
+    }
+}
+
+/// The trainable weights, flat, laid out by [`GnnLayout`].
+#[derive(Module, Debug)]
+pub(crate) struct GnnModel {
+    pub(crate) weights: Param<Tensor<1>>,
+}
+
+impl GnnConfig {
+    pub(crate) fn layout(&self) -> GnnLayout {
+        GnnLayout::new(self.n_inputs, self.hidden, self.rounds)
+    }
+    /// He-normal weights, zero biases, from the `Init` stream of the seed.
+    pub(crate) fn init(&self, device: &Device) -> GnnModel {
+        let w = self.layout().params.init(&mut rng_for(self.seed, Stream::Init));
+        GnnModel {
+            weights: Param::from_tensor(tensor1(w, device).require_grad()),
+        }
+    }
+}
+
+/// Node inputs of one graph, row-major `[len][GNN_INPUTS]`, raw units.
+fn node_inputs(features: &[KnotFeatures], positions: impl Iterator<Item = [f64; 3]>) -> Vec<f64> {
+    let mut rows = Vec::with_capacity(features.len() * GNN_INPUTS);
+    let mut origin = None;
+    for (f, p) in features.iter().zip(positions) {
+        let o = *origin.get_or_insert(p);
+        rows.extend_from_slice(&f.to_array());
+        rows.extend_from_slice(&[p[0] - o[0], p[1] - o[1], p[2] - o[2]]);
+    }
+    rows
+}
+
+fn sample_inputs(traj: &[PowerSample]) -> Vec<f64> {
+    let f: Vec<KnotFeatures> = traj.iter().map(|s| s.features).collect();
+    node_inputs(&f, traj.iter().map(|s| s.position))
+}
+
+/// One graph, standardized.
+struct Graph {
+    x: Vec<f32>,
+    y: Vec<f32>,
+}
+
+/// Batch tensors of several graphs stacked node-wise.
+struct GraphBatch {
+    x: Tensor<2>,
+    y: Tensor<2>,
+    /// 1 where the node has a predecessor in its graph, `[n, 1]`.
+    has_prev: Tensor<2>,
+    /// 1 where the node has a successor in its graph, `[n, 1]`.
+    has_next: Tensor<2>,
+    /// 1 / number of neighbours (0 for a lone node), `[n, 1]`.
+    inv_degree: Tensor<2>,
+    /// Mean pooling `[graphs, n]`.
+    pool: Tensor<2>,
+    /// One-hot graph membership `[n, graphs]`.
+    broadcast: Tensor<2>,
+    n: usize,
+}
+
+impl GraphBatch {
+    fn new(graphs: &[&Graph], device: &Device) -> Self {
+        let n: usize = graphs.iter().map(|g| g.y.len()).sum();
+        let ng = graphs.len();
+        let (mut x, mut y) = (Vec::with_capacity(n * GNN_INPUTS), Vec::with_capacity(n));
+        let (mut prev, mut next, mut inv) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        let (mut pool, mut bc) = (vec![0.0; ng * n], vec![0.0; n * ng]);
+        let mut start = 0;
+        for (gi, g) in graphs.iter().enumerate() {
+            let len = g.y.len();
+            x.extend_from_slice(&g.x);
+            y.extend_from_slice(&g.y);
+            for k in 0..len {
+                let i = start + k;
+                let (p, q) = (k > 0, k + 1 < len);
+                prev[i] = f32::from(u8::from(p));
+                next[i] = f32::from(u8::from(q));
+                let deg = usize::from(p) + usize::from(q);
+                inv[i] = if deg > 0 { 1.0 / deg as f32 } else { 0.0 };
+                pool[gi * n + i] = 1.0 / len as f32;
+                bc[i * ng + gi] = 1.0;
+            }
+            start += len;
+        }
+        GraphBatch {
+            x: tensor2(x, n, GNN_INPUTS, device),
+            y: tensor2(y, n, 1, device),
+            has_prev: tensor2(prev, n, 1, device),
+            has_next: tensor2(next, n, 1, device),
+            inv_degree: tensor2(inv, n, 1, device),
+            pool: tensor2(pool, ng, n, device),
+            broadcast: tensor2(bc, n, ng, device),
+            n,
+        }
+    }
+
+    /// Mean of each node's chain neighbours: shift the node matrix down and up by one
+    /// row, mask the rows that cross a graph boundary, average.
+    fn neighbour_mean(&self, h: Tensor<2>) -> Tensor<2> {
+        let [n, d] = h.dims();
+        if n < 2 {
+            return h.zeros_like();
+        }
+        let zero = Tensor::<2>::zeros([1, d], &h.device());
+        let prev = Tensor::cat(vec![zero.clone(), h.clone().slice([0..n - 1, 0..d])], 0);
+        let next = Tensor::cat(vec![h.slice([1..n, 0..d]), zero], 0);
+        (prev * self.has_prev.clone() + next * self.has_next.clone()) * self.inv_degree.clone()
+    }
+}
+
+/// Train a GNN: splits `data` by trajectory into training and validation sets
+/// (`validation_fraction`, `seed`), then [`train_gnn_with_validation`]. The model file
+/// records the hash of `data`.
+pub fn train_gnn(
+    data: &Dataset,
+    cfg: &GnnTrainConfig,
+) -> Result<(GnnPredictor, TrainReport), NnError> {
+    cfg.check()?;
+    let split = data.split(&SplitConfig {
+        seed: cfg.seed,
+        validation_fraction: cfg.validation_fraction,
+        test_fraction: 0.0,
+    })?;
+    train_inner(&split.train, &split.validation, cfg, data.hash())
+}
+
+/// Train a GNN on `train`, early-stopping on `validation`. The model file records the
+/// hash of the union of both sets.
+pub fn train_gnn_with_validation(
+    train: &Dataset,
+    validation: &Dataset,
+    cfg: &GnnTrainConfig,
+) -> Result<(GnnPredictor, TrainReport), NnError> {
+    cfg.check()?;
+    let hash = crate::dataset::union_hash(train, validation)?;
+    train_inner(train, validation, cfg, hash)
+}
+
+fn graphs_of(data: &Dataset, label: Label, norm: &Normalization) -> Vec<Graph> {
+    data.trajectories()
+        .map(|t| {
+            let raw = sample_inputs(t);
+            Graph {
+                x: raw
+                    .iter()
+                    .enumerate()
+                    .map(|(k, &v)| norm.input(k % GNN_INPUTS, v))
+                    .collect(),
+                y: t.iter().map(|s| norm.target(label.value(s))).collect(),
+            }
+        })
+        .collect()
+}
+
+fn train_inner(
+    train: &Dataset,
+    validation: &Dataset,
+    cfg: &GnnTrainConfig,
+    dataset_hash: String,
+) -> Result<(GnnPredictor, TrainReport), NnError> {
+    if train.is_empty() || validation.is_empty() {
+        return Err(NnError::Dataset(format!(
+            "training needs samples in both sets, got {} training and {} validation",
+            train.len(),
+            validation.len()
+        )));
+    }
+    let bc = cfg.burn_config();
+    let raw: Vec<f64> = train.trajectories().flat_map(sample_inputs).collect();
+    let y_raw: Vec<f64> = train.samples().iter().map(|s| cfg.label.value(s)).collect();
+    let norm = Normalization::fit(&raw, GNN_INPUTS, &y_raw);
+    let train_graphs = graphs_of(train, cfg.label, &norm);
+    let val_graphs = graphs_of(validation, cfg.label, &norm);
+    let (weights, mut report) =
+        single_threaded(|| run_training(&bc, &train_graphs, &val_graphs))??;
+    report.dataset_hash = dataset_hash.clone();
+    let p = GnnPredictor::from_parts(cfg.clone(), norm, weights, dataset_hash)
+        .map_err(NnError::Training)?;
+    Ok((p, report))
+}
+
+fn run_training(
+    bc: &GnnConfig,
+    train: &[Graph],
+    validation: &[Graph],
+) -> Result<(Vec<f32>, TrainReport), NnError> {
+    let device = Device::flex().autodiff();
+    let inner = Device::flex();
+    let layout = bc.layout();
+    // Pack whole graphs, in a seeded order, into batches of about batch_size knots.
+    let mut batch_rng = rng_for(bc.seed, Stream::Batches);
+    let mut order: Vec<usize> = (0..train.len()).collect();
+    order.shuffle(&mut batch_rng);
+    let mut groups: Vec<Vec<&Graph>> = Vec::new();
+    let mut count = 0;
+    for &i in &order {
+        let len = train[i].y.len();
+        match groups.last_mut() {
+            Some(g) if count + len <= bc.batch_size => g.push(&train[i]),
+            _ => {
+                groups.push(vec![&train[i]]);
+                count = 0;
+            }
+        }
+        count += len;
+    }
+    let batches: Vec<GraphBatch> = groups.iter().map(|g| GraphBatch::new(g, &device)).collect();
+    let val_refs: Vec<&Graph> = validation.iter().collect();
+    let val = GraphBatch::new(&val_refs, &inner);
+    let n_train: usize = batches.iter().map(|b| b.n).sum();
+
+    let mut model = bc.init(&device);
+    let mut optim = AdamConfig::new().with_epsilon(1e-8).init();
+    let mut stop = EarlyStopping::new(bc.patience);
+    let mut best = Vec::new();
+    let (mut train_hist, mut val_hist) = (Vec::new(), Vec::new());
+    let mut batch_order: Vec<usize> = (0..batches.len()).collect();
+    let mut epochs = 0;
+    for epoch in 1..=bc.max_epochs {
+        epochs = epoch;
+        if batches.len() > 1 {
+            batch_order.shuffle(&mut batch_rng);
+        }
+        let mut epoch_loss = 0.0;
+        for &bi in &batch_order {
+            let b = &batches[bi];
+            let out = layout.forward(&model.weights.val(), b);
+            let loss = gaussian_nll(out, b.y.clone());
+            epoch_loss += scalar(loss.clone())? * b.n as f64;
+            let grads = GradientsParams::from_grads(loss.backward(), &model);
+            model = optim.step(bc.learning_rate, model, grads);
+        }
+        let train_loss = epoch_loss / n_train as f64;
+        let w_inner = model.weights.val().inner();
+        let val_loss = scalar(gaussian_nll(layout.forward(&w_inner, &val), val.y.clone()))?;
+        if !(train_loss.is_finite() && val_loss.is_finite()) {
+            return Err(NnError::Training(format!(
+                "loss became non-finite at epoch {epoch} (train {train_loss}, validation {val_loss}); lower learning_rate"
+            )));
+        }
+        train_hist.push(train_loss);
+        val_hist.push(val_loss);
+        if stop.improved(epoch, val_loss) {
+            best = to_vec(w_inner)?;
+        }
+        if stop.should_stop(epoch) {
+            break;
+        }
+    }
+    let report = TrainReport {
+        epochs,
+        best_epoch: stop.best_epoch,
+        stopped_early: epochs < bc.max_epochs,
+        best_validation_loss: stop.best,
+        train_loss: train_hist,
+        validation_loss: val_hist,
+        train_samples: n_train,
+        validation_samples: val.n,
+        dataset_hash: String::new(),
+    };
+    Ok((best, report))
+}
+
+/// The layers of a trained GNN in kernel form.
+#[derive(Clone, Debug)]
+struct GnnKernel {
+    encoder: DenseLayer,
+    rounds: Vec<(DenseLayer, DenseLayer)>,
+    readout_node: DenseLayer,
+    readout_graph: DenseLayer,
+    output: DenseLayer,
+}
+
+/// A trained GNN predictor.
+#[derive(Clone, Debug)]
+pub struct GnnPredictor {
+    config: GnnTrainConfig,
+    normalization: Normalization,
+    weights: Vec<f32>,
+    dataset_hash: String,
+    layout: GnnLayout,
+    kernel: GnnKernel,
+}
+
+impl GnnPredictor {
+    pub(crate) fn from_parts(
+        config: GnnTrainConfig,
+        normalization: Normalization,
+        weights: Vec<f32>,
+        dataset_hash: String,
+    ) -> Result<Self, String> {
+        let layout = GnnLayout::new(GNN_INPUTS, config.hidden, config.rounds);
+        if weights.len() != layout.params.len {
+            return Err(format!(
+                "{} weights given, the network needs {}",
+                weights.len(),
+                layout.params.len
+            ));
+        }
+        if !weights.iter().all(|v| v.is_finite()) {
+            return Err("weights hold a non-finite value".into());
+        }
+        normalization.check(GNN_INPUTS)?;
+        let p = &layout.params;
+        let kernel = GnnKernel {
+            encoder: p.kernel_layer(&weights, ENCODER, true),
+            rounds: (0..config.rounds)
+                .map(|r| {
+                    (
+                        p.kernel_layer(&weights, GnnLayout::self_layer(r), false),
+                        p.kernel_layer(&weights, GnnLayout::neighbour_layer(r), false),
+                    )
+                })
+                .collect(),
+            readout_node: p.kernel_layer(&weights, layout.readout_node(), false),
+            readout_graph: p.kernel_layer(&weights, layout.readout_graph(), false),
+            output: p.kernel_layer(&weights, layout.output(), false),
+        };
+        Ok(GnnPredictor {
+            config,
+            normalization,
+            weights,
+            dataset_hash,
+            layout,
+            kernel,
+        })
+    }
+
+    /// The hyperparameters it was trained with.
+    #[must_use]
+    pub fn config(&self) -> &GnnTrainConfig {
+        &self.config
+    }
+
+    /// SHA-256 of the canonical CSV of the dataset it was trained on.
+    #[must_use]
+    pub fn dataset_hash(&self) -> &str {
+        &self.dataset_hash
+    }
+
+    /// SHA-256 (hex) of the weights' bytes: equal digests mean bit-identical weights.
+    #[must_use]
+    pub fn weights_sha256(&self) -> String {
+        model_file::tensors_sha256(&self.tensors())
+    }
+
+    fn tensors(&self) -> Vec<NamedTensor> {
+        self.layout
+            .params
+            .pieces()
+            .into_iter()
+            .map(|(name, shape, off)| {
+                let n: usize = shape.iter().product();
+                NamedTensor::new(&name, shape, self.weights[off..off + n].to_vec())
+            })
+            .collect()
+    }
+
+    /// Save as one versioned JSON model file (see [`crate::model_file`]).
+    pub fn save(&self, path: impl AsRef<Path>) -> Result<(), NnError> {
+        model_file::write(
+            path.as_ref(),
+            ModelKind::Gnn,
+            &self.config,
+            &self.normalization,
+            &self.dataset_hash,
+            self.tensors(),
+        )
+    }
+
+    /// Load a model file written by [`Self::save`]; every inconsistency is an error
+    /// naming the file.
+    pub fn load(path: impl AsRef<Path>) -> Result<Self, NnError> {
+        let path = path.as_ref();
+        let f = model_file::read::<GnnTrainConfig>(path, ModelKind::Gnn)?;
+        let corrupt = |detail: String| NnError::Corrupt {
+            path: path.to_path_buf(),
+            detail,
+        };
+        f.config
+            .check()
+            .map_err(|e| corrupt(format!("invalid config: {e}")))?;
+        let layout = GnnLayout::new(GNN_INPUTS, f.config.hidden, f.config.rounds);
+        let mut weights = vec![0.0f32; layout.params.len];
+        let mut tensors = f.tensors;
+        for (name, shape, off) in layout.params.pieces() {
+            let v = model_file::take_tensor(path, &mut tensors, &name, &shape)?;
+            weights[off..off + v.len()].copy_from_slice(&v);
+        }
+        model_file::no_extra_tensors(path, &tensors)?;
+        GnnPredictor::from_parts(f.config, f.normalization, weights, f.dataset_hash).map_err(corrupt)
+    }
+
+    fn standardized_inputs(&self, knots: &[Knot], features: &[KnotFeatures]) -> Vec<f32> {
+        node_inputs(features, knots.iter().map(|k| k.position.to_array()))
+            .iter()
+            .enumerate()
+            .map(|(k, &v)| self.normalization.input(k % GNN_INPUTS, v))
+            .collect()
+    }
+
+    /// Raw network outputs from the hand-written forward pass, `[knot][mean, log
+    /// variance]` flattened, standardized units.
+    pub fn network_outputs(&self, knots: &[Knot]) -> Result<Vec<f32>, CoreError> {
+        let mut f = vec![KnotFeatures::default(); knots.len()];
+        knot_features(knots, &mut f)?;
+        Ok(self.kernel_forward(&self.standardized_inputs(knots, &f)))
+    }
+
+    /// The same outputs as [`Self::network_outputs`] from burn's forward pass (a slow
+    /// reference, for tests).
+    pub fn network_outputs_burn(&self, knots: &[Knot]) -> Result<Vec<f32>, NnError> {
+        let mut f = vec![KnotFeatures::default(); knots.len()];
+        knot_features(knots, &mut f)?;
+        let g = Graph {
+            x: self.standardized_inputs(knots, &f),
+            y: vec![0.0; knots.len()],
+        };
+        single_threaded(|| {
+            let device = Device::flex();
+            let b = GraphBatch::new(&[&g], &device);
+            let w = tensor1(self.weights.clone(), &device);
+            to_vec(self.layout.forward(&w, &b))
+        })?
+    }
+
+    /// Hand-written forward pass of one graph (`x` standardized `[n][GNN_INPUTS]`).
+    fn kernel_forward(&self, x: &[f32]) -> Vec<f32> {
+        let k = &self.kernel;
+        let hd = self.config.hidden;
+        let n = x.len() / GNN_INPUTS;
+        let mut h = vec![0.0f32; n * hd];
+        k.encoder.forward_rows(x, &mut h);
+        let (mut nb, mut a, mut b) = (vec![0.0f32; n * hd], vec![0.0f32; n * hd], vec![0.0f32; n * hd]);
+        for (self_l, nb_l) in &k.rounds {
+            for i in 0..n {
+                let row = &mut nb[i * hd..(i + 1) * hd];
+                row.fill(0.0);
+                let mut deg = 0.0f32;
+                for j in [i.wrapping_sub(1), i + 1] {
+                    if j < n {
+                        deg += 1.0;
+                        for (r, v) in row.iter_mut().zip(&h[j * hd..(j + 1) * hd]) {
+                            *r += v;
+                        }
+                    }
+                }
+                if deg > 0.0 {
+                    let inv = 1.0 / deg;
+                    for r in row.iter_mut() {
+                        *r *= inv;
+                    }
+                }
+            }
+            self_l.forward_rows(&h, &mut a);
+            nb_l.forward_rows(&nb, &mut b);
+            for ((hv, av), bv) in h.iter_mut().zip(&a).zip(&b) {
+                *hv = (av + bv).max(0.0);
+            }
+        }
+        let mut pooled = vec![0.0f32; hd];
+        for row in h.chunks(hd) {
+            for (p, v) in pooled.iter_mut().zip(row) {
+                *p += v;
+            }
+        }
+        let inv_n = 1.0 / n.max(1) as f32;
+        for p in &mut pooled {
+            *p *= inv_n;
+        }
+        let mut graph_term = vec![0.0f32; hd];
+        k.readout_graph.forward_rows(&pooled, &mut graph_term);
+        k.readout_node.forward_rows(&h, &mut a);
+        for row in a.chunks_mut(hd) {
+            for (r, g) in row.iter_mut().zip(&graph_term) {
+                *r = (*r + g).max(0.0);
+            }
+        }
+        let mut out = vec![0.0f32; n * 2];
+        k.output.forward_rows(&a, &mut out);
+        out
+    }
+}
+
+impl PowerPredictor for GnnPredictor {
+    fn name(&self) -> &str {
+        "gnn"
+    }
+
+    fn predict(
+        &self,
+        knots: &[Knot],
+        out: &mut [PowerEstimate],
+    ) -> Result<PredictionSummary, CoreError> {
+        check_inputs(knots, out)?;
+        if knots.is_empty() {
+            return Ok(summarize(knots, out));
+        }
+        let raw = self.network_outputs(knots)?;
+        let (ym, ys) = (self.normalization.target_mean, self.normalization.target_std);
+        for (o, r) in out.iter_mut().zip(raw.chunks(2)) {
+            let var = f64::from(r[1].clamp(LOG_VAR_MIN, LOG_VAR_MAX)).exp();
+            *o = PowerEstimate {
+                mean_w: ym + ys * f64::from(r[0]),
+                std_w: ys * var.sqrt(),
+            };
+        }
+        Ok(summarize(knots, out))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn layout_names_every_layer() {
+        let l = GnnLayout::new(GNN_INPUTS, 8, 2);
+        let names: Vec<String> = l.params.pieces().into_iter().map(|p| p.0).collect();
+        assert_eq!(names[0], "encoder.weight");
+        assert!(names.contains(&"round1.neighbour.weight".to_string()));
+        assert!(!names.contains(&"round1.neighbour.bias".to_string()));
+        assert_eq!(names.last().unwrap(), "output.bias");
+        assert_eq!(l.params.slots[l.output()].n_out, 2);
+    }
+}

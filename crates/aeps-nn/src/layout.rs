@@ -1,0 +1,146 @@
+//! Flat parameter vectors: where each dense layer's weights and bias sit, and the
+//! burn and kernel views of them. Weights are `[n_in][n_out]` row-major (burn's
+//! `Linear` layout), followed by the bias when the layer has one.
+
+use burn::Tensor;
+use burn::tensor::activation::relu;
+
+use crate::kernel::DenseLayer;
+use crate::training::he_normal;
+
+/// One dense layer in a flat parameter vector.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct LinearSlot {
+    pub(crate) name: String,
+    pub(crate) n_in: usize,
+    pub(crate) n_out: usize,
+    pub(crate) w_off: usize,
+    pub(crate) b_off: Option<usize>,
+}
+
+/// The dense layers of a model, in parameter order.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub(crate) struct ParamLayout {
+    pub(crate) slots: Vec<LinearSlot>,
+    pub(crate) len: usize,
+}
+
+impl ParamLayout {
+    /// Append a layer; returns its index.
+    pub(crate) fn push(&mut self, name: &str, n_in: usize, n_out: usize, bias: bool) -> usize {
+        let w_off = self.len;
+        self.len += n_in * n_out;
+        let b_off = bias.then(|| {
+            let o = self.len;
+            self.len += n_out;
+            o
+        });
+        self.slots.push(LinearSlot {
+            name: name.to_string(),
+            n_in,
+            n_out,
+            w_off,
+            b_off,
+        });
+        self.slots.len() - 1
+    }
+
+    /// A chain `n_in -> hidden.. -> n_out`, layers named `layer0`, `layer1`, ...
+    pub(crate) fn mlp(n_in: usize, hidden: &[usize], n_out: usize) -> Self {
+        let mut l = ParamLayout::default();
+        let mut prev = n_in;
+        for (i, &h) in hidden.iter().chain(std::iter::once(&n_out)).enumerate() {
+            l.push(&format!("layer{i}"), prev, h, true);
+            prev = h;
+        }
+        l
+    }
+
+    /// `x W + b` of layer `i` with weights from the flat vector `w`.
+    pub(crate) fn apply(&self, w: &Tensor<1>, i: usize, x: Tensor<2>) -> Tensor<2> {
+        let s = &self.slots[i];
+        let wm: Tensor<2> = w
+            .clone()
+            .slice(s.w_off..s.w_off + s.n_in * s.n_out)
+            .reshape([s.n_in, s.n_out]);
+        let y = x.matmul(wm);
+        match s.b_off {
+            Some(b) => y + w.clone().slice(b..b + s.n_out).reshape([1, s.n_out]),
+            None => y,
+        }
+    }
+
+    /// burn's forward pass of a chain (ReLU after every layer but the last).
+    pub(crate) fn mlp_forward(&self, w: &Tensor<1>, x: Tensor<2>) -> Tensor<2> {
+        let last = self.slots.len() - 1;
+        let mut h = x;
+        for i in 0..self.slots.len() {
+            h = self.apply(w, i, h);
+            if i < last {
+                h = relu(h);
+            }
+        }
+        h
+    }
+
+    /// The kernel form of layer `i` (a missing bias is zero).
+    pub(crate) fn kernel_layer(&self, w: &[f32], i: usize, relu: bool) -> DenseLayer {
+        let s = &self.slots[i];
+        let zeros = vec![0.0; s.n_out];
+        let b = s.b_off.map_or(&zeros[..], |o| &w[o..o + s.n_out]);
+        DenseLayer::from_row_major(
+            s.n_in,
+            s.n_out,
+            &w[s.w_off..s.w_off + s.n_in * s.n_out],
+            b,
+            relu,
+        )
+    }
+
+    /// The kernel form of a chain (ReLU after every layer but the last).
+    pub(crate) fn mlp_kernel(&self, w: &[f32]) -> Vec<DenseLayer> {
+        let last = self.slots.len() - 1;
+        (0..self.slots.len())
+            .map(|i| self.kernel_layer(w, i, i < last))
+            .collect()
+    }
+
+    /// He-normal weights and zero biases.
+    pub(crate) fn init(&self, rng: &mut impl rand::Rng) -> Vec<f32> {
+        let mut v = vec![0.0f32; self.len];
+        for s in &self.slots {
+            let n = s.n_in * s.n_out;
+            v[s.w_off..s.w_off + n].copy_from_slice(&he_normal(rng, s.n_in, n));
+        }
+        v
+    }
+
+    /// Shapes of the named pieces (`NAME.weight` `[n_in, n_out]`, `NAME.bias` `[n_out]`).
+    pub(crate) fn pieces(&self) -> Vec<(String, Vec<usize>, usize)> {
+        let mut p = Vec::new();
+        for s in &self.slots {
+            p.push((format!("{}.weight", s.name), vec![s.n_in, s.n_out], s.w_off));
+            if let Some(b) = s.b_off {
+                p.push((format!("{}.bias", s.name), vec![s.n_out], b));
+            }
+        }
+        p
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn mlp_layout_counts_parameters() {
+        let l = ParamLayout::mlp(6, &[32, 32], 2);
+        assert_eq!(l.len, 6 * 32 + 32 + 32 * 32 + 32 + 32 * 2 + 2);
+        assert_eq!(l.slots[1].w_off, 6 * 32 + 32);
+        assert_eq!(l.slots[1].b_off, Some(6 * 32 + 32 + 32 * 32));
+        let p = l.pieces();
+        assert_eq!(p.len(), 6);
+        assert_eq!(p[2].0, "layer1.weight");
+        assert_eq!(p[2].1, vec![32, 32]);
+    }
+}

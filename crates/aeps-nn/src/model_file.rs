@@ -1,0 +1,381 @@
+//! One versioned file per trained model.
+//!
+//! # Format (version 1)
+//!
+//! A single JSON object (UTF-8, compact, one trailing newline) with these fields, in
+//! this order, and no others:
+//!
+//! | field | type | meaning |
+//! |---|---|---|
+//! | `format` | string | always `"aeps-nn-model"` |
+//! | `format_version` | u32 | [`MODEL_FORMAT_VERSION`] |
+//! | `kind` | string | `"bnn"` or `"gnn"` ([`ModelKind`]) |
+//! | `feature_schema_version` | u32 | `aeps_core::predictor::FEATURE_SCHEMA_VERSION` at training |
+//! | `feature_names` | [string] | `aeps_core::predictor::FEATURE_NAMES` at training |
+//! | `dataset_hash` | string | SHA-256 of the canonical CSV of the training dataset |
+//! | `config` | object | [`crate::BnnTrainConfig`] or [`crate::GnnTrainConfig`] (seed included) |
+//! | `normalization` | object | `input_mean`, `input_std` (one per model input), `target_mean`, `target_std` (W) |
+//! | `weights_sha256` | string | SHA-256 of the tensors (name, shape, little-endian f32 values) |
+//! | `tensors` | [object] | `{ "name", "shape": [usize], "values": [number] }` |
+//!
+//! Tensor values are f32 written as the shortest decimal of their exact f64 value, so
+//! they read back bit-identical. BNN tensors: `mu` and `rho` (flat posterior, layers in
+//! order, each weights `[n_in][n_out]` row-major then biases). GNN tensors: one weight
+//! `[n_in][n_out]` and bias per layer, named in [`crate::gnn`]. Monte Carlo weight sets
+//! are not stored: they are redrawn from the config's seed at load, identically.
+//!
+//! Loading checks, in order: readable, valid JSON (truncation is reported as such),
+//! `format`, `format_version`, `kind`, feature schema (a mismatch names the rebuild
+//! command `aeps-cli train --out FILE`), the fields, the checksum, then the tensor
+//! shapes against the config. Each failure is an [`NnError`] naming the file.
+
+use std::path::{Path, PathBuf};
+
+use aeps_core::predictor::{FEATURE_NAMES, FEATURE_SCHEMA_VERSION, PowerPredictor};
+use serde::de::DeserializeOwned;
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+
+use crate::NnError;
+use crate::dataset::hex;
+use crate::normalization::Normalization;
+
+/// The `format` field of every model file.
+pub const MODEL_FORMAT: &str = "aeps-nn-model";
+/// The model file format version this build writes and reads.
+pub const MODEL_FORMAT_VERSION: u32 = 1;
+
+/// The kind of model a file holds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ModelKind {
+    /// Bayesian MLP ([`crate::BnnPredictor`]).
+    Bnn,
+    /// Graph neural network ([`crate::GnnPredictor`]).
+    Gnn,
+}
+
+impl ModelKind {
+    /// `bnn` or `gnn`.
+    #[must_use]
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ModelKind::Bnn => "bnn",
+            ModelKind::Gnn => "gnn",
+        }
+    }
+}
+
+/// A named tensor of a model file (values in memory as f32).
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct NamedTensor {
+    pub(crate) name: String,
+    pub(crate) shape: Vec<usize>,
+    pub(crate) values: Vec<f32>,
+}
+
+impl NamedTensor {
+    pub(crate) fn new(name: &str, shape: Vec<usize>, values: Vec<f32>) -> Self {
+        NamedTensor {
+            name: name.to_string(),
+            shape,
+            values,
+        }
+    }
+}
+
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TensorOnDisk {
+    name: String,
+    shape: Vec<usize>,
+    values: Vec<f64>,
+}
+
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FileBody<C> {
+    format: String,
+    format_version: u32,
+    kind: ModelKind,
+    feature_schema_version: u32,
+    feature_names: Vec<String>,
+    dataset_hash: String,
+    config: C,
+    normalization: Normalization,
+    weights_sha256: String,
+    tensors: Vec<TensorOnDisk>,
+}
+
+/// The content of a model file that passed the checks.
+pub(crate) struct Loaded<C> {
+    pub(crate) config: C,
+    pub(crate) normalization: Normalization,
+    pub(crate) dataset_hash: String,
+    pub(crate) tensors: Vec<NamedTensor>,
+}
+
+/// SHA-256 over each tensor's name, shape and little-endian f32 values.
+pub(crate) fn tensors_sha256(tensors: &[NamedTensor]) -> String {
+    let mut h = Sha256::new();
+    for t in tensors {
+        h.update((t.name.len() as u64).to_le_bytes());
+        h.update(t.name.as_bytes());
+        h.update((t.shape.len() as u64).to_le_bytes());
+        for d in &t.shape {
+            h.update((*d as u64).to_le_bytes());
+        }
+        h.update((t.values.len() as u64).to_le_bytes());
+        for v in &t.values {
+            h.update(v.to_le_bytes());
+        }
+    }
+    hex(&h.finalize())
+}
+
+/// Write a model file (through a temporary file renamed into place).
+pub(crate) fn write<C: Serialize>(
+    path: &Path,
+    kind: ModelKind,
+    config: &C,
+    normalization: &Normalization,
+    dataset_hash: &str,
+    tensors: Vec<NamedTensor>,
+) -> Result<(), NnError> {
+    let io = |source| NnError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
+    let body = FileBody {
+        format: MODEL_FORMAT.to_string(),
+        format_version: MODEL_FORMAT_VERSION,
+        kind,
+        feature_schema_version: FEATURE_SCHEMA_VERSION,
+        feature_names: FEATURE_NAMES.iter().map(|s| s.to_string()).collect(),
+        dataset_hash: dataset_hash.to_string(),
+        config,
+        normalization: normalization.clone(),
+        weights_sha256: tensors_sha256(&tensors),
+        tensors: tensors
+            .into_iter()
+            .map(|t| TensorOnDisk {
+                name: t.name,
+                shape: t.shape,
+                values: t.values.into_iter().map(f64::from).collect(),
+            })
+            .collect(),
+    };
+    let mut bytes = serde_json::to_vec(&body).map_err(|e| NnError::Corrupt {
+        path: path.to_path_buf(),
+        detail: format!("cannot encode the model: {e}"),
+    })?;
+    bytes.push(b'\n');
+    let mut tmp = path.as_os_str().to_owned();
+    tmp.push(".tmp");
+    let tmp = PathBuf::from(tmp);
+    std::fs::write(&tmp, &bytes).map_err(|source| NnError::Io {
+        path: tmp.clone(),
+        source,
+    })?;
+    std::fs::rename(&tmp, path).map_err(io)
+}
+
+/// Read the kind of model a file holds (after the format and version checks).
+pub fn model_kind(path: impl AsRef<Path>) -> Result<ModelKind, NnError> {
+    let path = path.as_ref();
+    let value = read_json(path)?;
+    check_header(path, &value, None)
+}
+
+fn read_json(path: &Path) -> Result<serde_json::Value, NnError> {
+    let bytes = std::fs::read(path).map_err(|source| NnError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    serde_json::from_slice(&bytes).map_err(|e| {
+        let what = if e.is_eof() {
+            "is truncated (the JSON ends early)"
+        } else {
+            "is not valid JSON"
+        };
+        NnError::Corrupt {
+            path: path.to_path_buf(),
+            detail: format!("{what} at line {} column {}: {e}", e.line(), e.column()),
+        }
+    })
+}
+
+fn check_header(
+    path: &Path,
+    v: &serde_json::Value,
+    expected: Option<ModelKind>,
+) -> Result<ModelKind, NnError> {
+    let corrupt = |detail: String| NnError::Corrupt {
+        path: path.to_path_buf(),
+        detail,
+    };
+    let obj = v
+        .as_object()
+        .ok_or_else(|| corrupt("is not a JSON object, so not an aeps-nn model file".into()))?;
+    match obj.get("format").and_then(|f| f.as_str()) {
+        Some(MODEL_FORMAT) => {}
+        other => {
+            return Err(corrupt(format!(
+                "field `format` is {}, expected \"{MODEL_FORMAT}\": not an aeps-nn model file",
+                other.map_or("missing".to_string(), |s| format!("\"{s}\""))
+            )));
+        }
+    }
+    let version = obj
+        .get("format_version")
+        .and_then(serde_json::Value::as_u64)
+        .ok_or_else(|| corrupt("field `format_version` is missing or not an integer".into()))?;
+    if version != u64::from(MODEL_FORMAT_VERSION) {
+        return Err(NnError::FormatVersion {
+            path: path.to_path_buf(),
+            found: u32::try_from(version).unwrap_or(u32::MAX),
+            expected: MODEL_FORMAT_VERSION,
+        });
+    }
+    let kind_str = obj
+        .get("kind")
+        .and_then(|k| k.as_str())
+        .ok_or_else(|| corrupt("field `kind` is missing or not a string".into()))?;
+    let kind = match kind_str {
+        "bnn" => ModelKind::Bnn,
+        "gnn" => ModelKind::Gnn,
+        other => {
+            return Err(corrupt(format!(
+                "field `kind` is \"{other}\", expected \"bnn\" or \"gnn\""
+            )));
+        }
+    };
+    if let Some(e) = expected
+        && e != kind
+    {
+        return Err(NnError::WrongKind {
+            path: path.to_path_buf(),
+            found: kind.as_str().to_string(),
+            expected: e.as_str().to_string(),
+        });
+    }
+    let schema = obj
+        .get("feature_schema_version")
+        .and_then(serde_json::Value::as_u64)
+        .ok_or_else(|| corrupt("field `feature_schema_version` is missing or not an integer".into()))?;
+    let names_match = obj.get("feature_names").is_some_and(|n| {
+        n.as_array().is_some_and(|a| {
+            a.len() == FEATURE_NAMES.len()
+                && a.iter().zip(FEATURE_NAMES).all(|(x, y)| x.as_str() == Some(y))
+        })
+    });
+    if schema != u64::from(FEATURE_SCHEMA_VERSION) || !names_match {
+        return Err(NnError::FeatureSchema {
+            path: path.to_path_buf(),
+            found: u32::try_from(schema).unwrap_or(u32::MAX),
+            expected: FEATURE_SCHEMA_VERSION,
+        });
+    }
+    Ok(kind)
+}
+
+/// Read and check a model file of the given kind.
+pub(crate) fn read<C: DeserializeOwned>(
+    path: &Path,
+    expected: ModelKind,
+) -> Result<Loaded<C>, NnError> {
+    let value = read_json(path)?;
+    check_header(path, &value, Some(expected))?;
+    let body: FileBody<C> = serde_json::from_value(value).map_err(|e| NnError::Corrupt {
+        path: path.to_path_buf(),
+        detail: format!("bad content: {e}"),
+    })?;
+    let mut tensors = Vec::with_capacity(body.tensors.len());
+    for t in body.tensors {
+        let values: Vec<f32> = t.values.iter().map(|&v| v as f32).collect();
+        if t.values.iter().zip(&values).any(|(&a, &b)| f64::from(b) != a) {
+            return Err(NnError::Corrupt {
+                path: path.to_path_buf(),
+                detail: format!("tensor `{}` holds a value that is not an f32", t.name),
+            });
+        }
+        tensors.push(NamedTensor {
+            name: t.name,
+            shape: t.shape,
+            values,
+        });
+    }
+    let sum = tensors_sha256(&tensors);
+    if sum != body.weights_sha256 {
+        return Err(NnError::Corrupt {
+            path: path.to_path_buf(),
+            detail: format!(
+                "weights checksum mismatch (file says {}, content gives {sum}): the file was modified or damaged",
+                body.weights_sha256
+            ),
+        });
+    }
+    Ok(Loaded {
+        config: body.config,
+        normalization: body.normalization,
+        dataset_hash: body.dataset_hash,
+        tensors,
+    })
+}
+
+/// Remove the tensor `name` from `tensors` and check its shape and size.
+pub(crate) fn take_tensor(
+    path: &Path,
+    tensors: &mut Vec<NamedTensor>,
+    name: &str,
+    expected: &[usize],
+) -> Result<Vec<f32>, NnError> {
+    let i = tensors
+        .iter()
+        .position(|t| t.name == name)
+        .ok_or_else(|| NnError::Corrupt {
+            path: path.to_path_buf(),
+            detail: format!("tensor `{name}` is missing"),
+        })?;
+    let t = tensors.swap_remove(i);
+    let product: usize = t.shape.iter().product();
+    if t.values.len() != product {
+        return Err(NnError::Corrupt {
+            path: path.to_path_buf(),
+            detail: format!(
+                "tensor `{name}` holds {} values but its shape {:?} needs {product}",
+                t.values.len(),
+                t.shape
+            ),
+        });
+    }
+    if t.shape != expected {
+        return Err(NnError::Shape {
+            path: path.to_path_buf(),
+            tensor: name.to_string(),
+            expected: expected.to_vec(),
+            found: t.shape,
+        });
+    }
+    Ok(t.values)
+}
+
+/// Refuse tensors the configuration has no use for.
+pub(crate) fn no_extra_tensors(path: &Path, tensors: &[NamedTensor]) -> Result<(), NnError> {
+    match tensors.first() {
+        None => Ok(()),
+        Some(t) => Err(NnError::Corrupt {
+            path: path.to_path_buf(),
+            detail: format!("unexpected tensor `{}` for this configuration", t.name),
+        }),
+    }
+}
+
+/// Load any model file as a predictor (the kind is read from the file).
+pub fn load_predictor(path: impl AsRef<Path>) -> Result<Box<dyn PowerPredictor>, NnError> {
+    let path = path.as_ref();
+    Ok(match model_kind(path)? {
+        ModelKind::Bnn => Box::new(crate::BnnPredictor::load(path)?),
+        ModelKind::Gnn => Box::new(crate::GnnPredictor::load(path)?),
+    })
+}

@@ -1,0 +1,583 @@
+//! The planner: patrol along the route, threat assessment from lidar tracks, and
+//! the choice of an avoidance mode, power-aware in the AEPS case.
+//!
+//! Every replan (at `replan_hz`, and at once on a new threat) builds a trajectory of
+//! `horizon_knots` knots `knot_dt_s` apart. Without threats it follows the route at
+//! cruise speed. A threat is a track whose predicted motion (constant velocity; for a
+//! falling track, ballistic) comes within its clearance of the nominal trajectory
+//! inside the horizon. An avoidance is a lateral offset away from the threat, reached
+//! before the conflict with a smooth (quintic) profile whose peak acceleration is the
+//! mode's limit, held while the threat passes, then released.
+//!
+//! - Normal case: the fixed mode (clearance 1 m, 5 m/s, acceleration that P_max
+//!   supports less a 10 % margin), power-unaware.
+//! - AEPS case: candidate modes from the paper's ranges, most aggressive first
+//!   (largest clearance, then speed), each with the acceleration the whole bus
+//!   (P_max plus the capacitor's power) supports; the predictor gives each
+//!   candidate's power profile and the strategy the capacitor energy it will hold
+//!   when the manoeuvre starts; the first candidate the predicted supply covers wins.
+//!   If none does, the normal mode is flown.
+
+use aeps_core::Vec3;
+use aeps_core::ems::{EnergyStrategy, ProfileView};
+use aeps_core::power_motion::PowerMotion;
+use aeps_core::bus::BusState;
+use aeps_core::predictor::{Knot, PowerEstimate, PowerPredictor};
+use aeps_core::propulsion::{AnyPowerModel, FlightState};
+use aeps_core::G;
+use serde::{Deserialize, Serialize};
+
+use crate::route::PatrolRoute;
+
+/// The normal case's fixed avoidance setting (DESIGN.md section 4).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct NormalModeConfig {
+    /// Clearance kept from obstacles (m). Default 1.0.
+    pub clearance_m: f64,
+    /// Speed (m/s). Default 5.
+    pub speed_mps: f64,
+    /// Fraction of the P_max-supported acceleration held back. Default 0.1.
+    pub accel_margin: f64,
+}
+
+impl Default for NormalModeConfig {
+    fn default() -> Self {
+        NormalModeConfig { clearance_m: 1.0, speed_mps: 5.0, accel_margin: 0.1 }
+    }
+}
+
+/// The AEPS action-mode ranges (the paper's).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct AepsModesConfig {
+    /// Smallest clearance (m). Default 1.
+    pub clearance_min_m: f64,
+    /// Largest clearance (m). Default 3.
+    pub clearance_max_m: f64,
+    /// Clearance candidates between min and max. Default 3.
+    pub clearance_steps: u32,
+    /// Slowest speed (m/s). Default 3.
+    pub speed_min_mps: f64,
+    /// Fastest speed (m/s). Default 8.
+    pub speed_max_mps: f64,
+    /// Speed candidates between min and max. Default 3.
+    pub speed_steps: u32,
+    /// Largest mean curvature of an avoidance (1/m). Default 1.
+    pub mean_curvature_max_per_m: f64,
+    /// Shortest avoidance leg (m). Default 30.
+    pub leg_min_m: f64,
+    /// Longest avoidance leg (m). Default 45.
+    pub leg_max_m: f64,
+    /// Fraction of the whole-bus-supported acceleration held back. Default 0.1.
+    pub accel_margin: f64,
+}
+
+impl Default for AepsModesConfig {
+    fn default() -> Self {
+        AepsModesConfig {
+            clearance_min_m: 1.0,
+            clearance_max_m: 3.0,
+            clearance_steps: 3,
+            speed_min_mps: 3.0,
+            speed_max_mps: 8.0,
+            speed_steps: 3,
+            mean_curvature_max_per_m: 1.0,
+            leg_min_m: 30.0,
+            leg_max_m: 45.0,
+            accel_margin: 0.1,
+        }
+    }
+}
+
+/// Planner parameters.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PlannerConfig {
+    /// Steady replanning rate (Hz). Default 2.
+    pub replan_hz: f64,
+    /// Knots per plan. Default 40.
+    pub horizon_knots: u32,
+    /// Time between knots (s). Default 0.25 (a 10 s horizon).
+    pub knot_dt_s: f64,
+    /// Patrol (cruise) speed of both cases outside avoidances (m/s). Default 5.
+    pub cruise_speed_mps: f64,
+    /// The normal case's fixed mode.
+    pub normal: NormalModeConfig,
+    /// The AEPS case's mode ranges.
+    pub aeps: AepsModesConfig,
+    /// Tracks slower than this are static obstacles (m/s). Default 0.5.
+    pub static_speed_mps: f64,
+}
+
+impl Default for PlannerConfig {
+    fn default() -> Self {
+        PlannerConfig {
+            replan_hz: 2.0,
+            horizon_knots: 40,
+            knot_dt_s: 0.25,
+            cruise_speed_mps: 5.0,
+            normal: NormalModeConfig::default(),
+            aeps: AepsModesConfig::default(),
+            static_speed_mps: 0.5,
+        }
+    }
+}
+
+impl PlannerConfig {
+    /// Check the ranges. Errors are `(field path, message)`.
+    pub fn validate(&self) -> Result<(), (&'static str, String)> {
+        let a = &self.aeps;
+        let checks = [
+            ("planner.replan_hz", self.replan_hz, 0.1, 50.0),
+            ("planner.knot_dt_s", self.knot_dt_s, 0.02, 2.0),
+            ("planner.cruise_speed_mps", self.cruise_speed_mps, 0.5, 30.0),
+            ("planner.normal.clearance_m", self.normal.clearance_m, 0.0, 20.0),
+            ("planner.normal.speed_mps", self.normal.speed_mps, 0.5, 30.0),
+            ("planner.normal.accel_margin", self.normal.accel_margin, 0.0, 0.9),
+            ("planner.aeps.clearance_min_m", a.clearance_min_m, 0.0, 20.0),
+            ("planner.aeps.clearance_max_m", a.clearance_max_m, a.clearance_min_m, 20.0),
+            ("planner.aeps.speed_min_mps", a.speed_min_mps, 0.5, 30.0),
+            ("planner.aeps.speed_max_mps", a.speed_max_mps, a.speed_min_mps, 30.0),
+            ("planner.aeps.mean_curvature_max_per_m", a.mean_curvature_max_per_m, 0.0, 10.0),
+            ("planner.aeps.leg_min_m", a.leg_min_m, 1.0, 500.0),
+            ("planner.aeps.leg_max_m", a.leg_max_m, a.leg_min_m, 500.0),
+            ("planner.aeps.accel_margin", a.accel_margin, 0.0, 0.9),
+            ("planner.static_speed_mps", self.static_speed_mps, 0.0, 10.0),
+        ];
+        for (f, v, lo, hi) in checks {
+            if !(v.is_finite() && v >= lo && v <= hi) {
+                return Err((f, format!("must be within {lo}..{hi}, got {v}")));
+            }
+        }
+        if !(2..=400).contains(&self.horizon_knots) {
+            return Err(("planner.horizon_knots", format!("must be within 2..400, got {}", self.horizon_knots)));
+        }
+        for (f, n) in [("planner.aeps.clearance_steps", a.clearance_steps), ("planner.aeps.speed_steps", a.speed_steps)] {
+            if !(1..=20).contains(&n) {
+                return Err((f, format!("must be within 1..20, got {n}")));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// What the planner knows of an obstacle: a lidar track, never ground truth.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ObstacleTrack {
+    /// Track id.
+    pub id: u64,
+    /// Centre (m).
+    pub position: Vec3,
+    /// Estimated velocity (m/s).
+    pub velocity: Vec3,
+    /// Half extents of its box (m).
+    pub half_extents: Vec3,
+}
+
+impl ObstacleTrack {
+    /// Predicted centre after `dt_s` (constant velocity; ballistic when falling).
+    #[must_use]
+    pub fn predict(&self, dt_s: f64) -> Vec3 {
+        let mut p = self.position + self.velocity * dt_s;
+        if self.velocity.z < -1.0 {
+            p.z -= 0.5 * G * dt_s * dt_s;
+        }
+        p.z = p.z.max(self.half_extents.z);
+        p
+    }
+    /// Radius of a sphere around its box (m).
+    #[must_use]
+    pub fn radius_m(&self) -> f64 {
+        self.half_extents.norm()
+    }
+}
+
+/// An avoidance mode.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct AvoidanceMode {
+    /// Clearance (m).
+    pub clearance_m: f64,
+    /// Speed (m/s).
+    pub speed_mps: f64,
+    /// Acceleration limit (m/s^2).
+    pub accel_limit_mps2: f64,
+}
+
+/// Why a plan looks the way it does.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PlanKind {
+    /// Following the route.
+    Patrol,
+    /// Avoiding a threat with the chosen mode.
+    Avoid,
+    /// The AEPS case found no covered aggressive mode and fell back to the normal one.
+    AvoidFallback,
+}
+
+/// A plan and how it was chosen.
+#[derive(Clone, Debug)]
+pub struct Plan {
+    /// The knots handed to the controller.
+    pub knots: Vec<Knot>,
+    /// What kind of plan.
+    pub kind: PlanKind,
+    /// The mode flown.
+    pub mode: AvoidanceMode,
+    /// Track the avoidance is for.
+    pub threat: Option<u64>,
+    /// Time to the conflict (s).
+    pub time_to_conflict_s: f64,
+    /// Predicted power per knot (empty when not predicted).
+    pub predicted: Vec<PowerEstimate>,
+    /// Candidates evaluated.
+    pub candidates: u32,
+}
+
+/// Which case a planner plans for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Case {
+    /// Power-unaware, fixed mode, rule-based EMS.
+    Normal,
+    /// Predictor + predictive EMS + power-aware mode choice.
+    Aeps,
+}
+
+impl Case {
+    /// Lowercase name.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Case::Normal => "normal",
+            Case::Aeps => "aeps",
+        }
+    }
+}
+
+/// Everything a replan needs from the mission.
+pub struct PlanInput<'a> {
+    /// Now (s).
+    pub t_s: f64,
+    /// UAV position, velocity (m, m/s).
+    pub position: Vec3,
+    /// UAV velocity.
+    pub velocity: Vec3,
+    /// Arc length already flown along the route (m).
+    pub route_arc_m: f64,
+    /// Tracks.
+    pub tracks: &'a [ObstacleTrack],
+    /// The bus now.
+    pub bus: BusState,
+    /// UAV hull radius (m).
+    pub hull_radius_m: f64,
+}
+
+/// The planner.
+pub struct Planner {
+    cfg: PlannerConfig,
+    case: Case,
+    route: PatrolRoute,
+    model: AnyPowerModel,
+    p_max_w: f64,
+    cap_max_w: f64,
+    a_normal: f64,
+    a_bus: f64,
+    altitude_m: f64,
+    est: Vec<PowerEstimate>,
+    times: Vec<f64>,
+    offset: f64,
+    side: Vec3,
+}
+
+/// A reference state along the plan: arc length, lateral offset and their rates.
+#[derive(Clone, Copy, Debug)]
+struct Lateral {
+    amp: f64,
+    t_start: f64,
+    t_reach: f64,
+    t_release: f64,
+    t_back: f64,
+    from: f64,
+}
+
+fn quintic(s: f64) -> f64 {
+    let s = s.clamp(0.0, 1.0);
+    s * s * s * (10.0 - 15.0 * s + 6.0 * s * s)
+}
+
+impl Lateral {
+    fn at(&self, t: f64) -> f64 {
+        if t <= self.t_start {
+            self.from
+        } else if t <= self.t_reach {
+            self.from + (self.amp - self.from) * quintic((t - self.t_start) / (self.t_reach - self.t_start).max(1e-6))
+        } else if t <= self.t_release {
+            self.amp
+        } else {
+            self.amp * (1.0 - quintic((t - self.t_release) / (self.t_back - self.t_release).max(1e-6)))
+        }
+    }
+}
+
+impl Planner {
+    /// A planner for one case along a route.
+    #[must_use]
+    pub fn new(cfg: PlannerConfig, case: Case, route: PatrolRoute, model: AnyPowerModel, p_max_w: f64, cap_max_w: f64, altitude_m: f64) -> Self {
+        let pm = PowerMotion::new(&model);
+        let s = FlightState::level(cfg.cruise_speed_mps);
+        let lateral = Vec3::Y;
+        let a_normal = pm.max_acceleration(p_max_w, &s, lateral).unwrap_or(0.0) * (1.0 - cfg.normal.accel_margin);
+        let a_bus = pm.max_acceleration(p_max_w + cap_max_w, &s, lateral).unwrap_or(0.0) * (1.0 - cfg.aeps.accel_margin);
+        let n = cfg.horizon_knots as usize;
+        Planner {
+            cfg,
+            case,
+            route,
+            model,
+            p_max_w,
+            cap_max_w,
+            a_normal,
+            a_bus,
+            altitude_m,
+            est: vec![PowerEstimate::default(); n],
+            times: vec![0.0; n],
+            offset: 0.0,
+            side: Vec3::Y,
+        }
+    }
+    /// The case.
+    #[must_use]
+    pub fn case(&self) -> Case {
+        self.case
+    }
+    /// The route.
+    #[must_use]
+    pub fn route(&self) -> &PatrolRoute {
+        &self.route
+    }
+    /// The normal mode's acceleration limit (m/s^2).
+    #[must_use]
+    pub fn normal_accel_limit(&self) -> f64 {
+        self.a_normal
+    }
+    /// The whole-bus acceleration limit of AEPS candidates (m/s^2).
+    #[must_use]
+    pub fn bus_accel_limit(&self) -> f64 {
+        self.a_bus
+    }
+    /// The configuration.
+    #[must_use]
+    pub fn config(&self) -> &PlannerConfig {
+        &self.cfg
+    }
+
+    fn normal_mode(&self) -> AvoidanceMode {
+        AvoidanceMode { clearance_m: self.cfg.normal.clearance_m, speed_mps: self.cfg.normal.speed_mps, accel_limit_mps2: self.a_normal }
+    }
+
+    /// Build the knots for a mode and a lateral profile.
+    fn build(&self, inp: &PlanInput<'_>, speed: f64, accel: f64, lat: Option<&Lateral>) -> Vec<Knot> {
+        let n = self.cfg.horizon_knots as usize;
+        let dt = self.cfg.knot_dt_s;
+        let total = self.route.length_m();
+        let mut pos = Vec::with_capacity(n + 2);
+        let mut s = inp.route_arc_m;
+        let (_, tan0) = self.route.point_at_arc(s);
+        let mut u = Vec3::from_array(tan0).dot(inp.velocity).max(0.0);
+        let a_long = (0.5 * accel).max(0.5);
+        for k in 0..n + 2 {
+            let t = inp.t_s + k as f64 * dt;
+            let (p, tan) = self.route.point_at_arc(s.min(total));
+            let tan = Vec3::from_array(tan);
+            let side = Vec3::new(-tan.y, tan.x, 0.0);
+            let off = lat.map_or_else(|| self.offset_decay(t - inp.t_s), |l| l.at(t));
+            let mut q = Vec3::from_array(p) + side * (off * self.side.dot(side).signum());
+            q.z = self.altitude_m;
+            if k == 0 {
+                q = inp.position;
+            }
+            pos.push(q);
+            // Speed profile towards the mode's speed, stopping at the route's end.
+            let remaining = total - s;
+            let target = if remaining < u * u / (2.0 * a_long) + 0.5 { 0.0 } else { speed };
+            let du = (target - u).clamp(-a_long * dt, a_long * dt);
+            u = (u + du).max(0.0);
+            s = (s + u * dt).min(total);
+        }
+        let mut knots = Vec::with_capacity(n);
+        for k in 0..n {
+            let t = inp.t_s + k as f64 * dt;
+            let v = if k == 0 { inp.velocity } else { (pos[k + 1] - pos[k - 1]) / (2.0 * dt) };
+            let a = if k == 0 { Vec3::ZERO } else { (pos[k + 1] - pos[k] * 2.0 + pos[k - 1]) / (dt * dt) };
+            knots.push(Knot { t_s: t, position: pos[k], velocity: v, acceleration: a });
+        }
+        // The first knot's acceleration from the second's velocity.
+        if n > 1 {
+            knots[0].acceleration = (knots[1].velocity - knots[0].velocity) / dt;
+        }
+        knots
+    }
+
+    fn offset_decay(&self, dt: f64) -> f64 {
+        // Return to the route smoothly after an avoidance (over 3 s).
+        self.offset * (1.0 - quintic(dt / 3.0))
+    }
+
+    /// Time to conflict and the closest approach of a track to a trajectory.
+    fn conflict(track: &ObstacleTrack, knots: &[Knot], t0: f64, needed: f64) -> Option<(f64, f64, Vec3)> {
+        let mut best: Option<(f64, f64, Vec3)> = None;
+        for k in knots {
+            let o = track.predict(k.t_s - t0);
+            let d = k.position.distance(o) - track.radius_m();
+            if d < needed && best.is_none_or(|b| d < b.1) {
+                best = Some((k.t_s - t0, d, o));
+            }
+        }
+        best
+    }
+
+    fn min_margin(tracks: &[ObstacleTrack], knots: &[Knot], t0: f64, hull: f64) -> f64 {
+        let mut m = f64::INFINITY;
+        for tr in tracks {
+            for k in knots {
+                let d = k.position.distance(tr.predict(k.t_s - t0)) - tr.radius_m() - hull;
+                m = m.min(d);
+            }
+        }
+        m
+    }
+
+    fn lateral_for(&self, inp: &PlanInput<'_>, nominal: &[Knot], track: &ObstacleTrack, ttc: f64, clearance: f64, accel: f64, speed: f64) -> (Lateral, Vec3) {
+        // Side away from the obstacle at the conflict.
+        let k = ((ttc / self.cfg.knot_dt_s).round() as usize).min(nominal.len() - 1);
+        let kn = nominal[k];
+        let o = track.predict(ttc);
+        let tan = kn.velocity.normalized().unwrap_or(Vec3::X);
+        let side = Vec3::new(-tan.y, tan.x, 0.0);
+        let rel = kn.position - o;
+        let sgn = if rel.dot(side) >= 0.0 { 1.0 } else { -1.0 };
+        let side = side * sgn;
+        let lateral_now = rel.dot(side).max(0.0);
+        let need = (clearance + track.radius_m() + inp.hull_radius_m - lateral_now).max(0.0) + 0.3;
+        // Quintic rest-to-rest peak acceleration is 5.77 d / T^2.
+        let t_move = (5.77 * need / accel.max(0.1)).sqrt().max(0.4);
+        let t_start = inp.t_s;
+        let leg = (self.cfg.aeps.leg_min_m + self.cfg.aeps.leg_max_m) * 0.5;
+        let hold = (leg / speed.max(0.5)).max(2.0 * track.radius_m() / speed.max(0.5));
+        let t_reach = t_start + t_move;
+        let t_release = t_start + ttc.max(t_move) + 0.5 * hold.min(4.0);
+        (Lateral { amp: need, t_start, t_reach, t_release, t_back: t_release + t_move.max(1.5), from: 0.0 }, side)
+    }
+
+    /// Plan from the current state.
+    pub fn plan<S: EnergyStrategy + ?Sized>(&mut self, inp: &PlanInput<'_>, predictor: Option<&dyn PowerPredictor>, strategy: &S) -> Plan {
+        let cruise = self.cfg.cruise_speed_mps;
+        let nominal = self.build(inp, cruise, self.a_normal, None);
+        // Threats: moving tracks that conflict with the nominal plan, earliest first.
+        let mut threat: Option<(ObstacleTrack, f64)> = None;
+        let needed = self.cfg.aeps.clearance_max_m.max(self.cfg.normal.clearance_m) + inp.hull_radius_m;
+        for tr in inp.tracks {
+            if let Some((ttc, _, _)) = Self::conflict(tr, &nominal, inp.t_s, needed) {
+                if threat.is_none_or(|(_, t)| ttc < t) {
+                    threat = Some((*tr, ttc));
+                }
+            }
+        }
+        let Some((track, ttc)) = threat else {
+            self.offset = self.offset_decay(1.0 / self.cfg.replan_hz);
+            let predicted = self.predict(predictor, &nominal);
+            return Plan { knots: nominal, kind: PlanKind::Patrol, mode: AvoidanceMode { clearance_m: 0.0, speed_mps: cruise, accel_limit_mps2: self.a_normal }, threat: None, time_to_conflict_s: f64::INFINITY, predicted, candidates: 0 };
+        };
+        let mut candidates = 0u32;
+        if self.case == Case::Aeps {
+            let a = self.cfg.aeps;
+            for ci in (0..a.clearance_steps).rev() {
+                let c = lerp(a.clearance_min_m, a.clearance_max_m, ci, a.clearance_steps);
+                for si in (0..a.speed_steps).rev() {
+                    let v = lerp(a.speed_min_mps, a.speed_max_mps, si, a.speed_steps);
+                    candidates += 1;
+                    let (lat, side) = self.lateral_for(inp, &nominal, &track, ttc, c, self.a_bus, v);
+                    self.side = side;
+                    let knots = self.build(inp, v, self.a_bus, Some(&lat));
+                    if Self::min_margin(std::slice::from_ref(&track), &knots, inp.t_s, inp.hull_radius_m) < c * 0.8 {
+                        continue;
+                    }
+                    if !curvature_ok(&knots, a.mean_curvature_max_per_m) {
+                        continue;
+                    }
+                    if let Some(pred) = predictor {
+                        if !self.covered(inp, pred, strategy, &knots) {
+                            continue;
+                        }
+                    }
+                    let predicted = self.est.clone();
+                    self.offset = lat.amp;
+                    return Plan { knots, kind: PlanKind::Avoid, mode: AvoidanceMode { clearance_m: c, speed_mps: v, accel_limit_mps2: self.a_bus }, threat: Some(track.id), time_to_conflict_s: ttc, predicted, candidates };
+                }
+            }
+        }
+        let mode = self.normal_mode();
+        let (lat, side) = self.lateral_for(inp, &nominal, &track, ttc, mode.clearance_m, mode.accel_limit_mps2, mode.speed_mps);
+        self.side = side;
+        self.offset = lat.amp;
+        let knots = self.build(inp, mode.speed_mps, mode.accel_limit_mps2, Some(&lat));
+        let predicted = self.predict(predictor, &knots);
+        let kind = if self.case == Case::Aeps { PlanKind::AvoidFallback } else { PlanKind::Avoid };
+        Plan { knots, kind, mode, threat: Some(track.id), time_to_conflict_s: ttc, predicted, candidates }
+    }
+
+    fn predict(&mut self, predictor: Option<&dyn PowerPredictor>, knots: &[Knot]) -> Vec<PowerEstimate> {
+        match predictor {
+            Some(p) => {
+                self.est.resize(knots.len(), PowerEstimate::default());
+                if p.predict(knots, &mut self.est).is_ok() { self.est.clone() } else { Vec::new() }
+            }
+            None => Vec::new(),
+        }
+    }
+
+    /// Does the supply the strategy projects cover the predicted profile?
+    fn covered<S: EnergyStrategy + ?Sized>(&mut self, inp: &PlanInput<'_>, pred: &dyn PowerPredictor, strategy: &S, knots: &[Knot]) -> bool {
+        self.est.resize(knots.len(), PowerEstimate::default());
+        self.times.clear();
+        self.times.extend(knots.iter().map(|k| k.t_s));
+        if pred.predict(knots, &mut self.est).is_err() {
+            return false;
+        }
+        let view = ProfileView { t_s: &self.times, estimates: &self.est };
+        let z = 2.0;
+        if view.peak_w(z) > self.p_max_w + self.cap_max_w {
+            return false;
+        }
+        let deficit = view.deficit_energy_j(self.p_max_w, z) / inp.bus.capacitor_efficiency.max(1e-6);
+        if deficit <= 0.0 {
+            return true;
+        }
+        let lead = view.first_deficit_time_s(self.p_max_w, z).map_or(0.0, |t| (t - inp.t_s).max(0.0));
+        strategy.projected_capacitor_energy_j(&inp.bus, &view, lead) >= deficit
+    }
+
+    /// The power model (for the mission's logs).
+    #[must_use]
+    pub fn model(&self) -> &AnyPowerModel {
+        &self.model
+    }
+}
+
+fn lerp(lo: f64, hi: f64, i: u32, n: u32) -> f64 {
+    if n <= 1 { hi } else { lo + (hi - lo) * f64::from(i) / f64::from(n - 1) }
+}
+
+fn curvature_ok(knots: &[Knot], max_mean: f64) -> bool {
+    let (mut s, mut n) = (0.0, 0);
+    for k in knots {
+        let c = aeps_core::predictor::knot_curvature(k);
+        if c > 0.0 {
+            s += c;
+            n += 1;
+        }
+    }
+    n == 0 || s / f64::from(n) <= max_mean
+}

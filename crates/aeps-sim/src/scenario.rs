@@ -1,0 +1,351 @@
+//! Scenario files: TOML, deserialized into `deny_unknown_fields` types, then validated
+//! into a typed [`Scenario`].
+//!
+//! Every error names the file, line, column and field path, and says what a valid
+//! value looks like:
+//!
+//! ```text
+//! scenarios/x.toml:42:1: power.battery.max_power_w: must be a finite number > 0, got -5
+//! ```
+//!
+//! The power, airframe-model, EMS, wind and metric sections deserialize straight into
+//! aeps-core's own configuration structs.
+
+use crate::lidar::LidarConfig;
+use crate::planner::PlannerConfig;
+use crate::uav::AirframeConfig;
+use crate::world::WorldConfig;
+use aeps_core::bus::PowerSystemConfig;
+use aeps_core::ems::{PredictiveConfig, RuleBasedConfig};
+use aeps_core::metrics::{AgilityConfig, ComplexityConfig};
+use aeps_core::propulsion::AnyPowerModel;
+use aeps_core::wind::WindConfig;
+use serde::{Deserialize, Serialize};
+use std::fmt;
+use std::path::Path;
+
+/// Largest scenario file read (bytes).
+pub const MAX_SCENARIO_BYTES: u64 = 1 << 20;
+
+/// A scenario as written in TOML. Every section has documented defaults.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioFile {
+    /// Name of the scenario (required).
+    pub name: String,
+    /// Free text.
+    #[serde(default)]
+    pub description: String,
+    /// Master seed: trial `i` uses seeds derived from `(master_seed, i)`. Default 1.
+    #[serde(default = "default_seed")]
+    pub master_seed: u64,
+    /// The generated community.
+    #[serde(default)]
+    pub world: WorldConfig,
+    /// The patrol route.
+    #[serde(default)]
+    pub route: RouteConfig,
+    /// The UAV.
+    #[serde(default)]
+    pub airframe: AirframeConfig,
+    /// The hybrid power system.
+    #[serde(default)]
+    pub power: PowerSystemConfig,
+    /// Energy-management strategies.
+    #[serde(default)]
+    pub ems: EmsConfig,
+    /// Planner and action modes.
+    #[serde(default)]
+    pub planner: PlannerConfig,
+    /// The 3D lidar.
+    #[serde(default)]
+    pub lidar: LidarConfig,
+    /// Time step, limits and logging rates.
+    #[serde(default)]
+    pub simulation: SimulationConfig,
+    /// Wind field.
+    #[serde(default)]
+    pub wind: WindConfig,
+    /// Metric references.
+    #[serde(default)]
+    pub metrics: MetricsConfig,
+}
+
+fn default_seed() -> u64 {
+    1
+}
+
+/// The patrol route.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RouteConfig {
+    /// Route length along the streets (m). Default 400.
+    pub length_m: f64,
+    /// Patrol altitude (m). Default 12.
+    pub altitude_m: f64,
+}
+
+impl Default for RouteConfig {
+    fn default() -> Self {
+        RouteConfig { length_m: 400.0, altitude_m: 12.0 }
+    }
+}
+
+/// The two energy-management strategies.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EmsConfig {
+    /// The normal case's rule-based strategy.
+    pub rule_based: RuleBasedConfig,
+    /// The AEPS case's predictive strategy.
+    pub predictive: PredictiveConfig,
+}
+
+/// Simulation settings.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SimulationConfig {
+    /// Physics and controller step (s). Default 0.01.
+    pub dt_s: f64,
+    /// A mission not done by then ends as a timeout (s). Default 240.
+    pub time_limit_s: f64,
+    /// Rate of state frames sent to telemetry (Hz). Default 20.
+    pub telemetry_hz: f64,
+    /// Rate of lidar scans sent to telemetry (Hz). Default 2.
+    pub lidar_log_hz: f64,
+}
+
+impl Default for SimulationConfig {
+    fn default() -> Self {
+        SimulationConfig { dt_s: 0.01, time_limit_s: 240.0, telemetry_hz: 20.0, lidar_log_hz: 2.0 }
+    }
+}
+
+/// Metric references.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MetricsConfig {
+    /// Agility normalization.
+    pub agility: AgilityConfig,
+    /// Curvature resampling.
+    pub complexity: ComplexityConfig,
+}
+
+/// A validated scenario.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Scenario {
+    /// The file's content, every field checked.
+    pub file: ScenarioFile,
+    /// The airframe's power model.
+    pub model: AnyPowerModel,
+}
+
+impl std::ops::Deref for Scenario {
+    type Target = ScenarioFile;
+    fn deref(&self) -> &ScenarioFile {
+        &self.file
+    }
+}
+
+/// A scenario error: where, which field, what is wrong.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub struct ScenarioError {
+    /// File name as given.
+    pub file: String,
+    /// 1-based line (0 when unknown).
+    pub line: usize,
+    /// 1-based column (0 when unknown).
+    pub column: usize,
+    /// Dotted field path (may be empty for a syntax error).
+    pub field: String,
+    /// What is wrong and how to fix it.
+    pub message: String,
+}
+
+impl fmt::Display for ScenarioError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}", self.file)?;
+        if self.line > 0 {
+            write!(f, ":{}:{}", self.line, self.column)?;
+        }
+        if self.field.is_empty() {
+            write!(f, ": {}", self.message)
+        } else {
+            write!(f, ": {}: {}", self.field, self.message)
+        }
+    }
+}
+
+fn line_col(src: &str, offset: usize) -> (usize, usize) {
+    let off = offset.min(src.len());
+    let before = &src[..off];
+    let line = before.matches('\n').count() + 1;
+    let col = before.rfind('\n').map_or(off, |i| off - i - 1) + 1;
+    (line, col)
+}
+
+/// Span of a dotted field path in the TOML source: the key's value if present, else
+/// the deepest table present (a missing field defaults; point at its section).
+fn span_of(src: &str, field: &str) -> Option<std::ops::Range<usize>> {
+    let doc = toml::de::DeTable::parse(src).ok()?;
+    let mut table = doc.get_ref();
+    let mut best: Option<std::ops::Range<usize>> = None;
+    for part in field.split('.') {
+        let (key, value) = table.iter().find(|(k, _)| k.get_ref().as_ref() == part)?;
+        best = Some(key.span());
+        match value.get_ref() {
+            toml::de::DeValue::Table(t) => table = t,
+            _ => return best,
+        }
+    }
+    best
+}
+
+fn levenshtein(a: &str, b: &str) -> usize {
+    let b: Vec<char> = b.chars().collect();
+    let mut prev: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.chars().enumerate() {
+        let mut cur = vec![i + 1];
+        for (j, cb) in b.iter().enumerate() {
+            let sub = prev[j] + usize::from(ca != *cb);
+            cur.push(sub.min(prev[j + 1] + 1).min(cur[j] + 1));
+        }
+        prev = cur;
+    }
+    prev[b.len()]
+}
+
+/// Turn serde's "unknown field `x`, expected one of `a`, `b`" into a message that
+/// names the nearest valid field.
+fn improve_message(msg: &str) -> String {
+    let first = msg.lines().next().unwrap_or(msg).trim().to_string();
+    if let Some(rest) = first.strip_prefix("unknown field `") {
+        let bad = rest.split('`').next().unwrap_or("");
+        let expected: Vec<&str> = rest.split('`').skip(2).step_by(2).collect();
+        if let Some(best) = expected.iter().min_by_key(|c| levenshtein(bad, c)) {
+            return format!("unknown field `{bad}`; did you mean `{best}`? (valid fields: {})", expected.join(", "));
+        }
+        return format!("unknown field `{bad}` (this section takes no fields)");
+    }
+    first
+}
+
+/// Parse and validate scenario text. `file` names it in errors.
+pub fn parse_scenario(src: &str, file: &str) -> Result<Scenario, ScenarioError> {
+    let de = toml::Deserializer::parse(src).map_err(|e| {
+        let (line, column) = e.span().map_or((0, 0), |s| line_col(src, s.start));
+        ScenarioError { file: file.to_string(), line, column, field: String::new(), message: format!("TOML syntax error: {}", e.message().trim()) }
+    })?;
+    let parsed: Result<ScenarioFile, _> = serde_path_to_error::deserialize(de);
+    let sf = parsed.map_err(|e| {
+        let path = e.path().to_string();
+        let inner = e.into_inner();
+        let (line, column) = inner.span().map_or((0, 0), |s| line_col(src, s.start));
+        let field = if path == "." { String::new() } else { path };
+        ScenarioError { file: file.to_string(), line, column, field, message: improve_message(inner.message()) }
+    })?;
+    validate(sf).map_err(|(field, message)| {
+        let (line, column) = span_of(src, &field).map_or((0, 0), |s| line_col(src, s.start));
+        ScenarioError { file: file.to_string(), line, column, field, message }
+    })
+}
+
+/// Read, parse and validate a scenario file.
+pub fn load_scenario(path: &Path) -> Result<Scenario, ScenarioError> {
+    let name = path.display().to_string();
+    let err = |message: String| ScenarioError { file: name.clone(), line: 0, column: 0, field: String::new(), message };
+    let meta = std::fs::metadata(path).map_err(|e| err(format!("cannot read: {e}")))?;
+    if meta.len() > MAX_SCENARIO_BYTES {
+        return Err(err(format!("file is {} bytes; scenario files are limited to {MAX_SCENARIO_BYTES} bytes", meta.len())));
+    }
+    let src = std::fs::read_to_string(path).map_err(|e| err(format!("cannot read: {e}")))?;
+    parse_scenario(&src, &name)
+}
+
+/// Split "section.field reason" or "field must be ..." messages into (path, message).
+fn split_field(msg: &str) -> (String, String) {
+    match msg.split_once(' ') {
+        Some((field, rest)) if field.contains('.') && !field.ends_with(':') => (field.trim_end_matches(':').to_string(), rest.to_string()),
+        Some((field, rest)) if field.ends_with(':') && field.contains('.') => (field.trim_end_matches(':').to_string(), rest.trim().to_string()),
+        _ => (String::new(), msg.to_string()),
+    }
+}
+
+/// The pure check of a parsed scenario: ranges, resource bounds and physical
+/// feasibility. Errors are `(field path, message)`.
+pub fn validate(sf: ScenarioFile) -> Result<Scenario, (String, String)> {
+    let from_core = |e: aeps_core::CoreError| split_field(&e.to_string());
+    let from_world = |e: crate::world::WorldError| split_field(&e.to_string());
+    if sf.name.trim().is_empty() {
+        return Err(("name".into(), "must not be empty".into()));
+    }
+    sf.world.validate().map_err(from_world)?;
+    sf.lidar.validate().map_err(from_world)?;
+    let r = &sf.route;
+    if !(r.length_m.is_finite() && (20.0..=20_000.0).contains(&r.length_m)) {
+        return Err(("route.length_m".into(), format!("must be within 20..20000 m, got {}", r.length_m)));
+    }
+    if !(r.altitude_m.is_finite() && r.altitude_m > 1.0 && r.altitude_m < 120.0) {
+        return Err(("route.altitude_m".into(), format!("must be within 1..120 m, got {}", r.altitude_m)));
+    }
+    sf.airframe.validate().map_err(|(f, m)| (f.to_string(), m))?;
+    sf.power.validate().map_err(from_core)?;
+    sf.wind.validate().map_err(from_core)?;
+    sf.planner.validate().map_err(|(f, m)| (f.to_string(), m))?;
+    let s = &sf.simulation;
+    if !(s.dt_s.is_finite() && (1e-4..=0.05).contains(&s.dt_s)) {
+        return Err(("simulation.dt_s".into(), format!("must be within 0.0001..0.05 s, got {}", s.dt_s)));
+    }
+    if !(s.time_limit_s.is_finite() && s.time_limit_s > 1.0 && s.time_limit_s <= 3600.0) {
+        return Err(("simulation.time_limit_s".into(), format!("must be within 1..3600 s, got {}", s.time_limit_s)));
+    }
+    for (f, v) in [("simulation.telemetry_hz", s.telemetry_hz), ("simulation.lidar_log_hz", s.lidar_log_hz)] {
+        if !(v.is_finite() && v > 0.0 && v <= 1.0 / s.dt_s + 1e-9) {
+            return Err((f.into(), format!("must be > 0 and at most the physics rate {} Hz, got {v}", 1.0 / s.dt_s)));
+        }
+    }
+    if sf.lidar.rate_hz > 1.0 / s.dt_s + 1e-9 {
+        return Err(("lidar.rate_hz".into(), format!("must be at most the physics rate {} Hz", 1.0 / s.dt_s)));
+    }
+    let m = &sf.metrics.agility;
+    for (f, v) in [
+        ("metrics.agility.power_reference_w", m.power_reference_w),
+        ("metrics.agility.curvature_reference_per_m", m.curvature_reference_per_m),
+        ("metrics.agility.safety_reference_m", m.safety_reference_m),
+        ("metrics.complexity.sample_spacing_m", sf.metrics.complexity.sample_spacing_m),
+    ] {
+        if !(v.is_finite() && v > 0.0) {
+            return Err((f.into(), format!("must be a finite number > 0, got {v}")));
+        }
+    }
+    let model = AnyPowerModel::from(&sf.airframe.power_model);
+    aeps_core::feasibility::check_hover_feasible(&model, &sf.power).map_err(|e| ("power".to_string(), e.to_string()))?;
+    Ok(Scenario { file: sf, model })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn minimal_scenario_gets_defaults() {
+        let s = parse_scenario("name = \"t\"\n", "t.toml").unwrap();
+        assert_eq!(s.simulation.dt_s, 0.01);
+        assert_eq!(s.power.p_max_w(), 160.0);
+    }
+
+    #[test]
+    fn unknown_field_names_nearest() {
+        let e = parse_scenario("name = \"t\"\n[power.battery]\nmax_pwer_w = 3\n", "t.toml").unwrap_err();
+        assert_eq!(e.line, 3, "{e}");
+        assert!(e.message.contains("did you mean `max_power_w`"), "{e}");
+        assert!(e.field.contains("power.battery"), "{e}");
+    }
+
+    #[test]
+    fn out_of_range_points_at_the_key() {
+        let e = parse_scenario("name = \"t\"\n\n[power.battery]\nmax_power_w = -5.0\n", "t.toml").unwrap_err();
+        assert_eq!((e.line, e.field.as_str()), (4, "power.battery.max_power_w"), "{e}");
+        assert!(e.message.contains("-5"), "{e}");
+    }
+}

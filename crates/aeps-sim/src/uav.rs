@@ -1,0 +1,278 @@
+//! The UAV: airframe parameters, the thrust-vector tracking controller, the
+//! first-order attitude lag and the power limit on thrust.
+//!
+//! Each step the controller turns the reference knot into a commanded acceleration
+//! (reference acceleration plus position and velocity feedback). The power-motion
+//! relation of aeps-core clips it to what the bus can deliver right now, the tilt
+//! limit clips its direction, and the body's thrust axis follows the commanded
+//! direction with a first-order lag. The electrical power of the thrust is the load
+//! the bus is asked for; if the bus delivers less, the thrust is what the delivered
+//! power buys. Gravity, the thrust, and the aerodynamic body force of the power model
+//! (drag and fuselage lift, from the air-relative velocity, so wind acts through it)
+//! drive the rapier body.
+
+use crate::telemetry::BindingLimit;
+use aeps_core::G;
+use aeps_core::Vec3;
+use aeps_core::power_motion::PowerMotion;
+use aeps_core::predictor::Knot;
+use aeps_core::propulsion::{AnyPowerModel, FlightState, PowerModel, PowerModelConfig};
+use serde::{Deserialize, Serialize};
+
+/// Airframe and controller parameters. Defaults: the AEPS paper's 0.9 kg UAV,
+/// 347 x 283 x 107 mm, with the Liu et al. 2017 power model.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct AirframeConfig {
+    /// Hull size x y z (m). Default [0.347, 0.283, 0.107].
+    pub size_m: [f64; 3],
+    /// Power model; its mass (`mass_kg` for liu, `weight_n` / g for zeng) is the
+    /// airframe's. Default liu with the IRIS+ coefficients and 0.9 kg.
+    pub power_model: PowerModelConfig,
+    /// Attitude (thrust axis) time constant (s). Default 0.1.
+    pub attitude_time_constant_s: f64,
+    /// Largest tilt of the thrust axis from vertical (deg). Default 75.
+    pub tilt_limit_deg: f64,
+    /// Position feedback gain (1/s^2). Default 4.
+    pub position_gain: f64,
+    /// Velocity feedback gain (1/s). Default 4.
+    pub velocity_gain: f64,
+}
+
+impl Default for AirframeConfig {
+    fn default() -> Self {
+        AirframeConfig {
+            size_m: [0.347, 0.283, 0.107],
+            power_model: PowerModelConfig::default(),
+            attitude_time_constant_s: 0.1,
+            tilt_limit_deg: 75.0,
+            position_gain: 4.0,
+            velocity_gain: 4.0,
+        }
+    }
+}
+
+impl AirframeConfig {
+    /// Check the ranges. Errors are `(field path, message)`.
+    pub fn validate(&self) -> Result<(), (&'static str, String)> {
+        if !self.size_m.iter().all(|s| s.is_finite() && *s > 0.01 && *s < 5.0) {
+            return Err(("airframe.size_m", format!("each side must be within 0.01..5 m, got {:?}", self.size_m)));
+        }
+        let checks = [
+            ("airframe.attitude_time_constant_s", self.attitude_time_constant_s, 0.0, 2.0),
+            ("airframe.tilt_limit_deg", self.tilt_limit_deg, 5.0, 89.0),
+            ("airframe.position_gain", self.position_gain, 0.0, 100.0),
+            ("airframe.velocity_gain", self.velocity_gain, 0.0, 100.0),
+        ];
+        for (f, v, lo, hi) in checks {
+            if !(v.is_finite() && v >= lo && v <= hi) {
+                return Err((f, format!("must be within {lo}..{hi}, got {v}")));
+            }
+        }
+        let m = AnyPowerModel::from(&self.power_model).mass_kg();
+        if !(m.is_finite() && m > 0.05 && m < 100.0) {
+            return Err(("airframe.power_model", format!("airframe mass must be within 0.05..100 kg, got {m}")));
+        }
+        Ok(())
+    }
+    /// Half extents of the hull (m).
+    #[must_use]
+    pub fn half_extents_m(&self) -> [f64; 3] {
+        [self.size_m[0] / 2.0, self.size_m[1] / 2.0, self.size_m[2] / 2.0]
+    }
+}
+
+/// The thrust a step asks for.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ThrustDemand {
+    /// Commanded acceleration after the limits (m/s^2).
+    pub accel: Vec3,
+    /// Commanded acceleration before the limits (m/s^2).
+    pub accel_requested: Vec3,
+    /// Thrust axis after the attitude lag (unit).
+    pub axis: Vec3,
+    /// Thrust magnitude asked for (N).
+    pub thrust_n: f64,
+    /// Electrical power of that thrust (W): the load on the bus.
+    pub load_w: f64,
+    /// Which limit bound.
+    pub binding: BindingLimit,
+}
+
+/// The UAV's controller and actuator state.
+#[derive(Clone, Copy, Debug)]
+pub struct UavModel {
+    cfg: AirframeConfig,
+    model: AnyPowerModel,
+    axis: Vec3,
+}
+
+impl UavModel {
+    /// A UAV hovering level.
+    #[must_use]
+    pub fn new(cfg: AirframeConfig) -> Self {
+        UavModel { cfg, model: AnyPowerModel::from(&cfg.power_model), axis: Vec3::Z }
+    }
+    /// The power model.
+    #[must_use]
+    pub fn model(&self) -> &AnyPowerModel {
+        &self.model
+    }
+    /// Mass (kg).
+    #[must_use]
+    pub fn mass_kg(&self) -> f64 {
+        self.model.mass_kg()
+    }
+    /// The thrust axis (unit, world frame).
+    #[must_use]
+    pub fn axis(&self) -> Vec3 {
+        self.axis
+    }
+
+    /// Commanded acceleration to track `reference` from state `(p, v)`.
+    #[must_use]
+    pub fn track(&self, reference: &Knot, p: Vec3, v: Vec3) -> Vec3 {
+        reference.acceleration + (reference.position - p) * self.cfg.position_gain + (reference.velocity - v) * self.cfg.velocity_gain
+    }
+
+    /// Apply the power and tilt limits and the attitude lag to a commanded
+    /// acceleration, given the power the bus can deliver this step.
+    pub fn demand(&mut self, accel_cmd: Vec3, velocity: Vec3, wind: Vec3, available_w: f64, dt_s: f64) -> ThrustDemand {
+        let state = FlightState { velocity, acceleration: Vec3::ZERO, wind };
+        let pm = PowerMotion::new(&self.model);
+        let (mut accel, power_clipped) = pm.clip_acceleration(accel_cmd, available_w, &state);
+        let mut binding = if power_clipped { BindingLimit::Power } else { BindingLimit::None };
+        let m = self.model.mass_kg();
+        let b = pm.base_thrust_n(&state);
+        let mut t_des = accel * m + b;
+        // Tilt limit: keep the vertical component, shorten the horizontal one.
+        let tan_max = self.cfg.tilt_limit_deg.to_radians().tan();
+        let h = t_des.horizontal_norm();
+        if t_des.z <= 0.0 || h > tan_max * t_des.z {
+            let z = t_des.z.max(0.2 * m * G);
+            let scale = if h > 0.0 { (tan_max * z / h).min(1.0) } else { 1.0 };
+            t_des = Vec3::new(t_des.x * scale, t_des.y * scale, z);
+            accel = (t_des - b) / m;
+            binding = BindingLimit::Tilt;
+        }
+        let dir = t_des.normalized().unwrap_or(Vec3::Z);
+        let tau = self.cfg.attitude_time_constant_s;
+        let alpha = if tau > 0.0 { (dt_s / tau).min(1.0) } else { 1.0 };
+        self.axis = (self.axis + (dir - self.axis) * alpha).normalized().unwrap_or(Vec3::Z);
+        // The rotors produce thrust along the axis they have; project the demand.
+        let thrust = t_des.dot(self.axis).max(0.0);
+        let load_w = self.model.power_at_thrust_w(thrust, velocity - wind);
+        ThrustDemand { accel, accel_requested: accel_cmd, axis: self.axis, thrust_n: thrust, load_w, binding }
+    }
+
+    /// The thrust (N) that `delivered_w` buys when the bus could not serve the demand.
+    #[must_use]
+    pub fn thrust_for_delivered(&self, demand: &ThrustDemand, delivered_w: f64, velocity: Vec3, wind: Vec3) -> f64 {
+        if delivered_w >= demand.load_w - 1e-9 {
+            return demand.thrust_n;
+        }
+        let state = FlightState { velocity, acceleration: Vec3::ZERO, wind };
+        PowerMotion::new(&self.model).max_thrust_n(delivered_w, &state).min(demand.thrust_n)
+    }
+
+    /// Total external force except gravity (N): thrust along the axis plus the
+    /// aerodynamic body force.
+    #[must_use]
+    pub fn force_n(&self, thrust_n: f64, velocity: Vec3, wind: Vec3) -> Vec3 {
+        self.axis * thrust_n + self.model.body_force_n(velocity - wind)
+    }
+
+    /// Body orientation `[x, y, z, w]`: z along the thrust axis, nose towards `yaw_rad`.
+    #[must_use]
+    pub fn orientation(&self, yaw_rad: f64) -> [f64; 4] {
+        let (sy, cy) = ((yaw_rad / 2.0).sin(), (yaw_rad / 2.0).cos());
+        let q_yaw = [0.0, 0.0, sy, cy];
+        let a = self.axis;
+        let c = Vec3::Z.cross(a);
+        let w = 1.0 + Vec3::Z.dot(a);
+        let n = (c.norm_squared() + w * w).sqrt();
+        let q_align = if n > 1e-9 { [c.x / n, c.y / n, c.z / n, w / n] } else { [1.0, 0.0, 0.0, 0.0] };
+        quat_mul(q_align, q_yaw)
+    }
+}
+
+/// Hamilton product of quaternions `[x, y, z, w]`.
+#[must_use]
+pub fn quat_mul(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
+    let [ax, ay, az, aw] = a;
+    let [bx, by, bz, bw] = b;
+    [
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+        aw * bw - ax * bx - ay * by - az * bz,
+    ]
+}
+
+/// The reference state at time `t_s` along a trajectory (cubic Hermite in position
+/// from the knots' positions and velocities, linear in acceleration); holds the last
+/// knot (at rest there) after the end.
+#[must_use]
+pub fn sample_trajectory(knots: &[Knot], t_s: f64) -> Option<Knot> {
+    let first = knots.first()?;
+    let last = knots.last()?;
+    if t_s <= first.t_s {
+        return Some(*first);
+    }
+    if t_s >= last.t_s {
+        return Some(Knot { t_s, position: last.position + last.velocity * 0.0, velocity: last.velocity, acceleration: Vec3::ZERO });
+    }
+    let k = knots.partition_point(|k| k.t_s <= t_s).saturating_sub(1).min(knots.len() - 2);
+    let (a, b) = (&knots[k], &knots[k + 1]);
+    let h = b.t_s - a.t_s;
+    if h <= 0.0 {
+        return Some(*b);
+    }
+    let s = (t_s - a.t_s) / h;
+    let (s2, s3) = (s * s, s * s * s);
+    let h00 = 2.0 * s3 - 3.0 * s2 + 1.0;
+    let h10 = s3 - 2.0 * s2 + s;
+    let h01 = -2.0 * s3 + 3.0 * s2;
+    let h11 = s3 - s2;
+    let position = a.position * h00 + a.velocity * (h10 * h) + b.position * h01 + b.velocity * (h11 * h);
+    let d00 = (6.0 * s2 - 6.0 * s) / h;
+    let d10 = 3.0 * s2 - 4.0 * s + 1.0;
+    let d01 = (-6.0 * s2 + 6.0 * s) / h;
+    let d11 = 3.0 * s2 - 2.0 * s;
+    let velocity = a.position * d00 + a.velocity * d10 + b.position * d01 + b.velocity * d11;
+    let acceleration = a.acceleration * (1.0 - s) + b.acceleration * s;
+    Some(Knot { t_s, position, velocity, acceleration })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn hover_demand_is_hover_power() {
+        let mut u = UavModel::new(AirframeConfig::default());
+        let d = u.demand(Vec3::ZERO, Vec3::ZERO, Vec3::ZERO, 160.0, 0.01);
+        assert!((d.load_w - 81.9).abs() < 0.1, "{d:?}");
+        assert_eq!(d.binding, BindingLimit::None);
+    }
+
+    #[test]
+    fn power_limit_binds_for_hard_command() {
+        let mut u = UavModel::new(AirframeConfig::default());
+        let d = u.demand(Vec3::new(20.0, 0.0, 0.0), Vec3::ZERO, Vec3::ZERO, 160.0, 0.01);
+        assert_eq!(d.binding, BindingLimit::Power);
+        assert!(d.accel.x < 20.0);
+    }
+
+    #[test]
+    fn hermite_sampling_reproduces_line() {
+        let k: Vec<Knot> = (0..5)
+            .map(|i| {
+                let t = f64::from(i) * 0.5;
+                Knot { t_s: t, position: Vec3::new(2.0 * t, 0.0, 10.0), velocity: Vec3::new(2.0, 0.0, 0.0), acceleration: Vec3::ZERO }
+            })
+            .collect();
+        let s = sample_trajectory(&k, 1.3).unwrap();
+        assert!((s.position.x - 2.6).abs() < 1e-12 && (s.velocity.x - 2.0).abs() < 1e-12);
+    }
+}
