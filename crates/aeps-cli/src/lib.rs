@@ -1,2 +1,8 @@
-//! aeps-cli
+//! # aeps-cli: the command-line front end of the AEPS engine
+//!
+//! A thin binary over the libraries: it parses arguments into validated options, runs
+//! paired missions in parallel ([`run`]), aggregates them ([`stats`]) and writes MCAP
+//! logs ([`mcap_log`]). It owns no physics.
 pub mod mcap_log;
+pub mod run;
+pub mod stats;

@@ -1,1 +1,188 @@
-fn main() {}
+//! `aeps-cli`: run, check and describe AEPS scenarios.
+
+use aeps_cli::run::{RunOptions, run, table};
+use aeps_sim::mission::Ablation;
+use aeps_sim::planner::Case;
+use aeps_sim::scenario::{ScenarioFile, load_scenario};
+use clap::{Parser, Subcommand, ValueEnum};
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(name = "aeps-cli", version, about = "AEPS: power-aware UAV agility, paired normal vs AEPS Monte-Carlo missions")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum CaseArg {
+    Both,
+    Normal,
+    Aeps,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum AblationArg {
+    None,
+    NoPrecharge,
+    Oracle,
+    PhysicsPredictor,
+    NoReserve,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum PredictorArg {
+    Physics,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Fly paired normal vs AEPS missions and print the comparison.
+    Run {
+        /// Scenario file (TOML).
+        scenario: PathBuf,
+        /// Number of paired trials.
+        #[arg(long, default_value_t = 10)]
+        trials: u64,
+        /// Override the scenario's master seed.
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Worker threads (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Output folder (default runs/<scenario name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Which cases to fly.
+        #[arg(long, value_enum, default_value_t = CaseArg::Both)]
+        case: CaseArg,
+        /// Predictor of the AEPS case.
+        #[arg(long, value_enum, default_value_t = PredictorArg::Physics)]
+        predictor: PredictorArg,
+        /// AEPS ablation.
+        #[arg(long, value_enum, default_value_t = AblationArg::None)]
+        ablation: AblationArg,
+        /// Do not write MCAP logs.
+        #[arg(long)]
+        no_mcap: bool,
+        /// Run only shard K of N (trial i belongs to shard i mod N + 1), e.g. 2/4.
+        #[arg(long)]
+        shard: Option<String>,
+        /// Overwrite a non-empty output folder.
+        #[arg(long)]
+        force: bool,
+        /// Print summary.json instead of the table.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Validate a scenario (syntax, fields, ranges, physical feasibility) and print what it would run.
+    Check {
+        /// Scenario file (TOML).
+        scenario: PathBuf,
+    },
+}
+
+fn parse_shard(s: &str) -> Result<(u64, u64), String> {
+    let (k, n) = s.split_once('/').ok_or_else(|| format!("--shard {s}: expected K/N, e.g. 1/4"))?;
+    let k: u64 = k.trim().parse().map_err(|_| format!("--shard {s}: K must be a whole number"))?;
+    let n: u64 = n.trim().parse().map_err(|_| format!("--shard {s}: N must be a whole number"))?;
+    if n == 0 || k == 0 || k > n {
+        return Err(format!("--shard {s}: need 1 <= K <= N"));
+    }
+    Ok((k, n))
+}
+
+/// Most trials one run may ask for.
+const MAX_TRIALS: u64 = 1_000_000;
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Check { scenario } => match load_scenario(&scenario) {
+            Ok(sc) => {
+                let hover = aeps_core::feasibility::check_hover_feasible(&sc.model, &sc.power);
+                println!("{}: ok", scenario.display());
+                println!("  scenario {} (master seed {}): {}", sc.name, sc.master_seed, sc.description);
+                if let Ok(h) = hover {
+                    println!("  hover {:.1} W, P_max {:.1} W (x{:.2}), bus peak {:.1} W", h.hover_w, h.p_max_w, h.ratio, sc.power.p_bus_peak_w());
+                }
+                println!(
+                    "  world {} m, {} vehicles, {} falling objects, {} other UAVs; route {} m at {} m",
+                    sc.world.size_m, sc.world.vehicle_count, sc.world.falling_object_count, sc.world.uav_count, sc.route.length_m, sc.route.altitude_m
+                );
+                println!("  lidar {} x {} rays at {} Hz, dt {} s, time limit {} s", sc.lidar.channels, sc.lidar.azimuth_steps, sc.lidar.rate_hz, sc.simulation.dt_s, sc.simulation.time_limit_s);
+                ExitCode::SUCCESS
+            }
+            Err(e) => {
+                eprintln!("error: {e}");
+                ExitCode::from(2)
+            }
+        },
+        Command::Run { scenario, trials, seed, threads, out, case, predictor: _, ablation, no_mcap, shard, force, json } => {
+            let mut sc = match load_scenario(&scenario) {
+                Ok(s) => s,
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    return ExitCode::from(2);
+                }
+            };
+            if trials == 0 || trials > MAX_TRIALS {
+                eprintln!("error: --trials must be within 1..{MAX_TRIALS}, got {trials}");
+                return ExitCode::from(2);
+            }
+            let shard = match shard.as_deref().map(parse_shard).transpose() {
+                Ok(s) => s.unwrap_or((1, 1)),
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    return ExitCode::from(2);
+                }
+            };
+            if let Some(s) = seed {
+                let mut f: ScenarioFile = sc.file.clone();
+                f.master_seed = s;
+                sc.file = f;
+            }
+            let threads = threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())).clamp(1, 1024);
+            let opts = RunOptions {
+                scenario_path: scenario.clone(),
+                trials,
+                seed,
+                threads,
+                out: out.unwrap_or_else(|| PathBuf::from("runs").join(&sc.name)),
+                cases: match case {
+                    CaseArg::Both => vec![Case::Normal, Case::Aeps],
+                    CaseArg::Normal => vec![Case::Normal],
+                    CaseArg::Aeps => vec![Case::Aeps],
+                },
+                ablation: match ablation {
+                    AblationArg::None => Ablation::None,
+                    AblationArg::NoPrecharge => Ablation::NoPrecharge,
+                    AblationArg::Oracle => Ablation::Oracle,
+                    AblationArg::PhysicsPredictor => Ablation::PhysicsPredictor,
+                    AblationArg::NoReserve => Ablation::NoReserve,
+                },
+                mcap: !no_mcap,
+                shard,
+                force,
+                progress: std::io::stderr().is_terminal(),
+            };
+            match run(&sc, &opts) {
+                Ok(summary) => {
+                    if json {
+                        println!("{}", serde_json::to_string_pretty(&summary).unwrap_or_default());
+                    } else {
+                        print!("{}", table(&summary));
+                        println!("\noutputs in {}", opts.out.display());
+                    }
+                    ExitCode::SUCCESS
+                }
+                Err(e) => {
+                    eprintln!("error: {e:#}");
+                    ExitCode::from(2)
+                }
+            }
+        }
+    }
+}

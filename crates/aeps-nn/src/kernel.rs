@@ -10,15 +10,23 @@ pub(crate) type Lane = [f32; LANES];
 /// Widest layer the kernels accept (stack buffers are sized by it).
 pub(crate) const MAX_WIDTH: usize = 256;
 
+/// Outputs computed together by the lane kernel (independent accumulators).
+const OUT_BLOCK: usize = 4;
+
 /// A dense layer: `y = x W + b`, optionally followed by a ReLU.
 #[derive(Clone, Debug, PartialEq)]
 pub(crate) struct DenseLayer {
     pub(crate) n_in: usize,
     pub(crate) n_out: usize,
-    /// Weights transposed, `[n_out][n_in]` row-major.
-    pub(crate) w_t: Vec<f32>,
+    /// Weights transposed, `[n_out][n_in]` row-major (row kernel).
+    w_t: Vec<f32>,
     /// Biases, `[n_out]`.
-    pub(crate) b: Vec<f32>,
+    b: Vec<f32>,
+    /// Weights in panels of [`OUT_BLOCK`] outputs, `[n_out / 4][n_in][4]`, zero-padded
+    /// (lane kernel).
+    panels: Vec<[f32; OUT_BLOCK]>,
+    /// Biases padded to a multiple of [`OUT_BLOCK`].
+    b_padded: Vec<f32>,
     pub(crate) relu: bool,
 }
 
@@ -31,33 +39,60 @@ impl DenseLayer {
                 w_t[j * n_in + i] = w[i * n_out + j];
             }
         }
+        let blocks = n_out.div_ceil(OUT_BLOCK);
+        let mut panels = vec![[0.0; OUT_BLOCK]; blocks * n_in];
+        for jb in 0..blocks {
+            for i in 0..n_in {
+                for q in 0..OUT_BLOCK {
+                    let j = jb * OUT_BLOCK + q;
+                    if j < n_out {
+                        panels[jb * n_in + i][q] = w[i * n_out + j];
+                    }
+                }
+            }
+        }
+        let mut b_padded = b.to_vec();
+        b_padded.resize(blocks * OUT_BLOCK, 0.0);
         DenseLayer {
             n_in,
             n_out,
             w_t,
             b: b.to_vec(),
+            panels,
+            b_padded,
             relu,
         }
     }
 
     /// One block of [`LANES`] samples: `input[..n_in]` to `output[..n_out]`.
-    #[inline]
+    #[inline(always)]
     pub(crate) fn forward_lanes(&self, input: &[Lane], output: &mut [Lane]) {
         let input = &input[..self.n_in];
-        for (j, o) in output[..self.n_out].iter_mut().enumerate() {
-            let row = &self.w_t[j * self.n_in..(j + 1) * self.n_in];
-            let mut acc = [self.b[j]; LANES];
-            for (w, x) in row.iter().zip(input) {
-                for l in 0..LANES {
-                    acc[l] += w * x[l];
+        for (jb, (panel, bias)) in self
+            .panels
+            .chunks_exact(self.n_in)
+            .zip(self.b_padded.chunks_exact(OUT_BLOCK))
+            .enumerate()
+        {
+            let mut acc = [[0.0f32; LANES]; OUT_BLOCK];
+            for (a, &b) in acc.iter_mut().zip(bias) {
+                *a = [b; LANES];
+            }
+            for (w, x) in panel.iter().zip(input) {
+                for (a, &wq) in acc.iter_mut().zip(w) {
+                    for l in 0..LANES {
+                        a[l] += wq * x[l];
+                    }
                 }
             }
             if self.relu {
-                for a in &mut acc {
+                for a in acc.iter_mut().flatten() {
                     *a = a.max(0.0);
                 }
             }
-            *o = acc;
+            let j0 = jb * OUT_BLOCK;
+            let valid = (self.n_out - j0).min(OUT_BLOCK);
+            output[j0..j0 + valid].copy_from_slice(&acc[..valid]);
         }
     }
 
@@ -80,7 +115,7 @@ impl DenseLayer {
 }
 
 /// Run a stack of dense layers on one block; returns the last layer's output lanes.
-#[inline]
+#[inline(always)]
 pub(crate) fn mlp_lanes<'a>(
     layers: &[DenseLayer],
     input: &[Lane],
@@ -108,6 +143,7 @@ mod tests {
         let w = [1.0, -1.0, 0.5, 2.0, -0.25, 0.0];
         let b = [0.1, -3.0];
         let layer = DenseLayer::from_row_major(3, 2, &w, &b, true);
+        assert_eq!(layer.panels.len(), 3);
         let x = [2.0f32, 1.0, 4.0];
         let direct = [
             (0.1f32 + 2.0 * 1.0 + 0.5 - 0.25 * 4.0).max(0.0),

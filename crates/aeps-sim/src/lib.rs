@@ -13,5 +13,6 @@ pub mod world;
 pub mod mission;
 pub mod planner;
 pub mod scenario;
+pub mod smoother;
 pub mod telemetry;
 pub mod uav;

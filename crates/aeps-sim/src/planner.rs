@@ -236,7 +236,7 @@ pub struct Plan {
 }
 
 /// Which case a planner plans for.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Case {
     /// Power-unaware, fixed mode, rule-based EMS.

@@ -1,0 +1,407 @@
+//! `aeps-cli run`: paired normal vs AEPS missions in parallel, the summary in the
+//! paper's terms, and one MCAP per mission.
+
+use crate::mcap_log::{McapLogOptions, McapLogger};
+use crate::stats::{Estimate, Rate, RelativeChange, estimate, paired_relative_change, wilson};
+use aeps_sim::mission::{Ablation, Mission, MissionResult, MissionSpec, Outcome};
+use aeps_sim::planner::Case;
+use aeps_sim::scenario::Scenario;
+use aeps_sim::telemetry::NullObserver;
+use anyhow::{Context, Result, bail};
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// Version of the summary.json layout.
+pub const SUMMARY_SCHEMA_VERSION: u32 = 1;
+
+/// Validated options of a run.
+#[derive(Clone, Debug)]
+pub struct RunOptions {
+    /// Scenario file as given (for the summary; relative as the user wrote it).
+    pub scenario_path: PathBuf,
+    /// Trials (pairs).
+    pub trials: u64,
+    /// Master seed override.
+    pub seed: Option<u64>,
+    /// Worker threads.
+    pub threads: usize,
+    /// Output folder.
+    pub out: PathBuf,
+    /// Cases to fly.
+    pub cases: Vec<Case>,
+    /// AEPS ablation.
+    pub ablation: Ablation,
+    /// Write MCAP logs.
+    pub mcap: bool,
+    /// Shard `(k, n)`, 1-based k.
+    pub shard: (u64, u64),
+    /// Overwrite a non-empty output folder.
+    pub force: bool,
+    /// Show a progress bar (on a terminal).
+    pub progress: bool,
+}
+
+/// The metrics aggregated per case, in summary order.
+pub const METRICS: [&str; 16] = [
+    "safety_min_m",
+    "safety_dynamic_m",
+    "curvature_mean_per_m",
+    "curvature_var",
+    "curvature_max_per_m",
+    "power_mean_w",
+    "power_peak_w",
+    "agility",
+    "duration_s",
+    "time_above_p_max_s",
+    "unmet_energy_j",
+    "cap_soc_at_manoeuvre",
+    "encounters",
+    "avoidances",
+    "mode_clearance_mean_m",
+    "mode_speed_mean_mps",
+];
+
+/// A metric's value in a result.
+#[must_use]
+pub fn metric(r: &MissionResult, name: &str) -> f64 {
+    match name {
+        "safety_min_m" => r.safety_min_m,
+        "safety_dynamic_m" => r.safety_dynamic_m,
+        "curvature_mean_per_m" => r.curvature_mean_per_m,
+        "curvature_var" => r.curvature_var,
+        "curvature_max_per_m" => r.curvature_max_per_m,
+        "power_mean_w" => r.power_mean_w,
+        "power_peak_w" => r.power_peak_w,
+        "agility" => r.agility,
+        "duration_s" => r.duration_s,
+        "time_above_p_max_s" => r.time_above_p_max_s,
+        "unmet_energy_j" => r.unmet_energy_j,
+        "cap_soc_at_manoeuvre" => r.cap_soc_at_manoeuvre,
+        "encounters" => f64::from(r.encounters),
+        "avoidances" => f64::from(r.avoidances),
+        "mode_clearance_mean_m" => r.mode_clearance_mean_m,
+        "mode_speed_mean_mps" => r.mode_speed_mean_mps,
+        _ => f64::NAN,
+    }
+}
+
+/// Per-case aggregate.
+#[derive(Clone, Debug, Serialize)]
+pub struct CaseSummary {
+    /// Missions finished.
+    pub missions: usize,
+    /// Success rate.
+    pub success: Rate,
+    /// Outcome counts.
+    pub outcomes: BTreeMap<String, usize>,
+    /// Per metric.
+    pub metrics: BTreeMap<String, Estimate>,
+}
+
+/// The paper's published comparison.
+#[derive(Clone, Debug, Serialize)]
+pub struct PaperFigures {
+    /// Safety, average increase.
+    pub safety_change: f64,
+    /// Trajectory complexity, average increase.
+    pub complexity_change: f64,
+    /// Agility, average increase.
+    pub agility_change: f64,
+    /// Mission duration change for this scenario (low: -10.45 %, high: -9.05 %), if known.
+    pub duration_change: Option<f64>,
+}
+
+/// summary.json.
+#[derive(Clone, Debug, Serialize)]
+pub struct Summary {
+    /// Layout version.
+    pub schema_version: u32,
+    /// Scenario name.
+    pub scenario: String,
+    /// Master seed.
+    pub master_seed: u64,
+    /// Trials asked for.
+    pub trials_requested: u64,
+    /// Shard `k/n`.
+    pub shard: String,
+    /// Missions finished.
+    pub missions_done: usize,
+    /// Missions planned.
+    pub missions_planned: usize,
+    /// True while missions are missing.
+    pub partial: bool,
+    /// AEPS ablation.
+    pub ablation: Ablation,
+    /// Predictor of the AEPS case.
+    pub predictor: String,
+    /// Per case.
+    pub cases: BTreeMap<String, CaseSummary>,
+    /// AEPS vs normal, `mean(aeps) / mean(normal) - 1`, paired bootstrap 95 % interval.
+    pub relative_change: BTreeMap<String, RelativeChange>,
+    /// The paper's figures.
+    pub paper: PaperFigures,
+}
+
+fn paper_figures(name: &str) -> PaperFigures {
+    let duration_change = if name.contains("low") {
+        Some(-0.1045)
+    } else if name.contains("high") {
+        Some(-0.0905)
+    } else {
+        None
+    };
+    PaperFigures { safety_change: 0.5816, complexity_change: 0.8486, agility_change: 0.4025, duration_change }
+}
+
+/// Build the summary from the results finished so far.
+#[must_use]
+pub fn summarize(sc: &Scenario, opts: &RunOptions, results: &BTreeMap<(u64, Case), MissionResult>, planned: usize, predictor: &str) -> Summary {
+    let mut cases = BTreeMap::new();
+    for case in &opts.cases {
+        let rs: Vec<&MissionResult> = results.values().filter(|r| r.case == *case).collect();
+        let k = rs.iter().filter(|r| r.outcome == Outcome::Success).count();
+        let mut outcomes = BTreeMap::new();
+        for r in &rs {
+            *outcomes.entry(r.outcome.name().to_string()).or_insert(0) += 1;
+        }
+        let metrics = METRICS.iter().map(|m| (m.to_string(), estimate(&rs.iter().map(|r| metric(r, m)).collect::<Vec<_>>()))).collect();
+        cases.insert(case.name().to_string(), CaseSummary { missions: rs.len(), success: wilson(k, rs.len()), outcomes, metrics });
+    }
+    let mut relative_change = BTreeMap::new();
+    if opts.cases.contains(&Case::Normal) && opts.cases.contains(&Case::Aeps) {
+        let trials: Vec<u64> = results.keys().map(|(t, _)| *t).collect::<std::collections::BTreeSet<_>>().into_iter().collect();
+        for (mi, m) in METRICS.iter().enumerate() {
+            let (mut a, mut b) = (Vec::new(), Vec::new());
+            for t in &trials {
+                if let (Some(n), Some(x)) = (results.get(&(*t, Case::Normal)), results.get(&(*t, Case::Aeps))) {
+                    a.push(metric(n, m));
+                    b.push(metric(x, m));
+                }
+            }
+            let seed = sc.master_seed ^ (0xb007 + mi as u64);
+            relative_change.insert(m.to_string(), paired_relative_change(&a, &b, 2000, seed));
+        }
+    }
+    Summary {
+        schema_version: SUMMARY_SCHEMA_VERSION,
+        scenario: sc.name.clone(),
+        master_seed: sc.master_seed,
+        trials_requested: opts.trials,
+        shard: format!("{}/{}", opts.shard.0, opts.shard.1),
+        missions_done: results.len(),
+        missions_planned: planned,
+        partial: results.len() < planned,
+        ablation: opts.ablation,
+        predictor: predictor.to_string(),
+        cases,
+        relative_change,
+        paper: paper_figures(&sc.name),
+    }
+}
+
+/// Columns of trials.csv.
+pub const CSV_COLUMNS: [&str; 40] = [
+    "trial", "seed", "case", "outcome", "duration_s", "route_length_m", "route_done_m", "safety_min_m", "safety_static_m",
+    "safety_vehicle_m", "safety_falling_m", "safety_uav_m", "safety_dynamic_m", "curvature_mean_per_m", "curvature_var",
+    "curvature_max_per_m", "power_mean_w", "power_peak_w", "agility", "energy_fuel_cell_j", "energy_battery_j",
+    "energy_capacitor_j", "hydrogen_g", "unmet_energy_j", "time_above_p_max_s", "cap_soc_at_manoeuvre", "cap_soc_end",
+    "encounters", "avoidances", "fallbacks", "replans", "mode_clearance_mean_m", "mode_speed_mean_mps", "power_bound_steps",
+    "tilt_bound_steps", "predictor_mae_w", "detail", "mcap", "ablation", "scenario",
+];
+
+fn csv_field(s: &str) -> String {
+    if s.contains([',', '"', '\n']) { format!("\"{}\"", s.replace('"', "\"\"")) } else { s.to_string() }
+}
+
+/// trials.csv text.
+#[must_use]
+pub fn trials_csv(sc: &Scenario, opts: &RunOptions, results: &BTreeMap<(u64, Case), MissionResult>) -> String {
+    let mut out = CSV_COLUMNS.join(",");
+    out.push('\n');
+    for r in results.values() {
+        let v = serde_json::to_value(r).unwrap_or_default();
+        let row: Vec<String> = CSV_COLUMNS
+            .iter()
+            .map(|c| match *c {
+                "mcap" => if opts.mcap { mcap_name(r.trial, r.case) } else { String::new() },
+                "ablation" => format!("{:?}", opts.ablation).to_lowercase(),
+                "scenario" => csv_field(&sc.name),
+                "case" => r.case.name().to_string(),
+                "outcome" => r.outcome.name().to_string(),
+                _ => match v.get(*c) {
+                    Some(serde_json::Value::String(s)) => csv_field(s),
+                    Some(serde_json::Value::Null) | None => String::new(),
+                    Some(x) => x.to_string(),
+                },
+            })
+            .collect();
+        out.push_str(&row.join(","));
+        out.push('\n');
+    }
+    out
+}
+
+/// MCAP file name of a mission, relative to the run folder.
+#[must_use]
+pub fn mcap_name(trial: u64, case: Case) -> String {
+    format!("mcap/trial-{trial:05}-{}.mcap", case.name())
+}
+
+/// Write a file atomically: a temporary name in the same folder, then a rename.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("out");
+    let tmp = dir.join(format!(".{name}.tmp"));
+    {
+        let mut f = std::fs::File::create(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
+        f.write_all(bytes).with_context(|| format!("cannot write {}", tmp.display()))?;
+        f.sync_all().ok();
+    }
+    std::fs::rename(&tmp, path).with_context(|| format!("cannot rename {} to {}", tmp.display(), path.display()))?;
+    Ok(())
+}
+
+/// Fly one mission, with its MCAP log if asked.
+fn fly(sc: &Scenario, opts: &RunOptions, trial: u64, case: Case) -> Result<MissionResult> {
+    let spec = MissionSpec { scenario: sc, case, trial, ablation: opts.ablation, predictor: None, inject_fault_at_s: None };
+    if opts.mcap {
+        let path = opts.out.join(mcap_name(trial, case));
+        let options = McapLogOptions { uav_size_m: sc.airframe.size_m, ..McapLogOptions::default() };
+        let mut log = McapLogger::create_with_options(&path, options).with_context(|| format!("cannot create {}", path.display()))?;
+        let r = Mission::run(&spec, &mut log).with_context(|| format!("trial {trial} ({})", case.name()))?;
+        log.finish().with_context(|| format!("cannot finish {}", path.display()))?;
+        Ok(r)
+    } else {
+        Ok(Mission::run(&spec, &mut NullObserver).with_context(|| format!("trial {trial} ({})", case.name()))?)
+    }
+}
+
+/// Run the missions and write the outputs. Returns the final summary.
+pub fn run(sc: &Scenario, opts: &RunOptions) -> Result<Summary> {
+    prepare_out(&opts.out, opts.force)?;
+    if opts.mcap {
+        std::fs::create_dir_all(opts.out.join("mcap")).with_context(|| format!("cannot create {}/mcap", opts.out.display()))?;
+    }
+    let (k, n) = opts.shard;
+    let jobs: Vec<(u64, Case)> = (0..opts.trials).filter(|t| t % n == k - 1).flat_map(|t| opts.cases.iter().map(move |c| (t, *c))).collect();
+    let planned = jobs.len();
+    let predictor = "physics";
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(opts.threads).build().context("cannot start worker threads")?;
+    let bar = if opts.progress {
+        let b = indicatif::ProgressBar::new(planned as u64);
+        b.set_style(indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} missions  {elapsed} elapsed, ~{eta} left  {msg}").unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()));
+        b
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    let (tx, rx) = std::sync::mpsc::channel::<(u64, Case, Result<MissionResult>)>();
+    let started = std::time::Instant::now();
+    let mut results: BTreeMap<(u64, Case), MissionResult> = BTreeMap::new();
+    let mut first_error: Option<anyhow::Error> = None;
+    pool.in_place_scope(|s| {
+        for (trial, case) in jobs.iter().copied() {
+            let tx = tx.clone();
+            s.spawn(move |_| {
+                let r = fly(sc, opts, trial, case);
+                let _ = tx.send((trial, case, r));
+            });
+        }
+        drop(tx);
+        for (trial, case, r) in rx.iter() {
+            match r {
+                Ok(res) => {
+                    bar.set_message(format!("last: trial {trial} {} {}", case.name(), res.outcome.name()));
+                    results.insert((trial, case), res);
+                    if let Err(e) = write_outputs(sc, opts, &results, planned, predictor) {
+                        first_error.get_or_insert(e);
+                    }
+                }
+                Err(e) => {
+                    first_error.get_or_insert(e);
+                }
+            }
+            bar.inc(1);
+        }
+    });
+    bar.finish_and_clear();
+    let run_json = serde_json::json!({
+        "version": env!("CARGO_PKG_VERSION"),
+        "wall_time_s": started.elapsed().as_secs_f64(),
+        "threads": opts.threads,
+        "host": std::env::var("HOSTNAME").unwrap_or_default(),
+        "missions": results.len(),
+        "missions_per_s": results.len() as f64 / started.elapsed().as_secs_f64().max(1e-9),
+    });
+    write_atomic(&opts.out.join("run.json"), serde_json::to_string_pretty(&run_json)?.as_bytes())?;
+    write_outputs(sc, opts, &results, planned, predictor)?;
+    if let Some(e) = first_error {
+        return Err(e);
+    }
+    Ok(summarize(sc, opts, &results, planned, predictor))
+}
+
+fn write_outputs(sc: &Scenario, opts: &RunOptions, results: &BTreeMap<(u64, Case), MissionResult>, planned: usize, predictor: &str) -> Result<()> {
+    let s = summarize(sc, opts, results, planned, predictor);
+    let mut json = serde_json::to_string_pretty(&s)?;
+    json.push('\n');
+    write_atomic(&opts.out.join("summary.json"), json.as_bytes())?;
+    write_atomic(&opts.out.join("trials.csv"), trials_csv(sc, opts, results).as_bytes())
+}
+
+fn prepare_out(out: &Path, force: bool) -> Result<()> {
+    if out.exists() {
+        let non_empty = std::fs::read_dir(out).with_context(|| format!("cannot read {}", out.display()))?.next().is_some();
+        if non_empty && !force {
+            bail!("output folder {} is not empty: pass --force to overwrite it, or choose another with --out", out.display());
+        }
+    }
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))
+}
+
+fn pct(x: f64) -> String {
+    if x.is_finite() { format!("{:+.1} %", 100.0 * x) } else { "n/a".into() }
+}
+
+/// The printed table.
+#[must_use]
+pub fn table(s: &Summary) -> String {
+    let mut o = String::new();
+    let note = if s.partial { "  (PARTIAL)" } else { "" };
+    o.push_str(&format!(
+        "scenario {}  seed {}  missions {}/{}  ablation {:?}  predictor {}{note}\n\n",
+        s.scenario, s.master_seed, s.missions_done, s.missions_planned, s.ablation, s.predictor
+    ));
+    let rows: [(&str, &str, Option<f64>); 8] = [
+        ("safety S_min (m)", "safety_min_m", Some(s.paper.safety_change)),
+        ("curvature mean (1/m)", "curvature_mean_per_m", Some(s.paper.complexity_change)),
+        ("curvature var (1/m^2)", "curvature_var", None),
+        ("power mean (W)", "power_mean_w", None),
+        ("power peak (W)", "power_peak_w", None),
+        ("agility A", "agility", Some(s.paper.agility_change)),
+        ("duration (s)", "duration_s", s.paper.duration_change),
+        ("cap SOC at manoeuvre", "cap_soc_at_manoeuvre", None),
+    ];
+    o.push_str(&format!("{:<24} {:>26} {:>26} {:>28} {:>9}\n", "metric", "normal mean [95% CI]", "aeps mean [95% CI]", "AEPS vs normal [95% CI]", "paper"));
+    let cell = |case: &str, m: &str| {
+        s.cases.get(case).and_then(|c| c.metrics.get(m)).map_or("-".to_string(), |e| {
+            if e.n == 0 { "n/a".into() } else { format!("{:.3} [{:.3}, {:.3}]", e.mean, e.ci_low, e.ci_high) }
+        })
+    };
+    for (label, m, paper) in rows {
+        let rc = s.relative_change.get(m).map_or("-".to_string(), |r| format!("{} [{}, {}]", pct(r.change), pct(r.ci_low), pct(r.ci_high)));
+        o.push_str(&format!("{label:<24} {:>26} {:>26} {:>28} {:>9}\n", cell("normal", m), cell("aeps", m), rc, paper.map_or("-".into(), pct)));
+    }
+    for (label, m) in [("duration median (s)", "duration_s")] {
+        let med = |c: &str| s.cases.get(c).and_then(|x| x.metrics.get(m)).map_or("-".into(), |e| format!("{:.2}", e.median));
+        o.push_str(&format!("{label:<24} {:>26} {:>26}\n", med("normal"), med("aeps")));
+    }
+    let succ = |c: &str| s.cases.get(c).map_or("-".into(), |x| format!("{}/{} [{:.2}, {:.2}]", x.success.k, x.success.n, x.success.ci_low, x.success.ci_high));
+    o.push_str(&format!("{:<24} {:>26} {:>26}\n", "success (Wilson 95%)", succ("normal"), succ("aeps")));
+    let outc = |c: &str| s.cases.get(c).map_or("-".into(), |x| x.outcomes.iter().map(|(k, v)| format!("{k} {v}")).collect::<Vec<_>>().join(", "));
+    o.push_str(&format!("{:<24} {:>26} {:>26}\n", "outcomes", outc("normal"), outc("aeps")));
+    o.push_str("\nRelative change is mean(AEPS) / mean(normal) - 1 over paired trials, 95 % paired bootstrap (2000 resamples).\n");
+    o.push_str("The paper's own percentages do not all follow from its printed means (3.18 vs 2.95 safety is +7.8 %, printed +9.84 %).\n");
+    o
+}

@@ -1,0 +1,187 @@
+//! Smoother solve time per replan, for horizons N = 20, 40 and 60 (dt = 0.1 s), in
+//! a receding-horizon loop with every kind of constraint: per-knot acceleration
+//! cones, speed cones, one clearance half-space per knot from a crossing obstacle,
+//! minimum speed along the route, altitude bounds, waypoints and a soft terminal
+//! velocity.
+//!
+//! Each replan starts from knot 5 (0.5 s) of the previous plan, as the planner would.
+//! Besides criterion's estimate, the bench prints the median and the 99th percentile
+//! of single solve times over a fixed sequence of replans, for a reused smoother
+//! (the planner's case: same structure every replan) and for a fresh one per replan
+//! (what a structure change costs). Timings live here, never in tests.
+//!
+//! Run: `cargo bench -p aeps-sim --bench smoother`
+
+use std::hint::black_box;
+use std::time::{Duration, Instant};
+
+use aeps_core::Vec3;
+use aeps_core::predictor::Knot;
+use aeps_sim::smoother::{
+    Smoother, SmootherConfig, SmootherProblem, SmootherStatus, fallback_brake_and_climb,
+};
+use criterion::Criterion;
+
+const HORIZONS: [usize; 3] = [20, 40, 60];
+/// Replans per episode (0.5 s apart) before the scene restarts.
+const EPISODE: usize = 40;
+/// Knot of the previous plan the next replan starts from.
+const ADVANCE: usize = 5;
+const CRUISE_MPS: f64 = 5.0;
+
+/// Route along +x at 10 m, an obstacle crossing it at (40 + 7 e, y, 10) with
+/// y = -12 + 2.5 t (e the episode), one separating half-space per knot.
+fn replan(cfg: &SmootherConfig, start: Knot, episode: usize) -> SmootherProblem {
+    let n = cfg.knots;
+    let dt = cfg.dt_s;
+    let e = (episode % 5) as f64;
+    let obstacle = |t: f64| Vec3::new(40.0 + 7.0 * e, -12.0 + 2.5 * t, 10.0);
+    let clearance_m = 2.0 + 0.2 * e;
+    let t0 = start.t_s;
+    // Nominal: continue along the route from the current x.
+    let nominal = |k: usize| {
+        let t = k as f64 * dt;
+        Vec3::new(start.position.x + CRUISE_MPS * t, 0.0, 10.0)
+    };
+    let accel_limits: Vec<f64> = (0..=n)
+        .map(|k| 4.0 + 1.5 * (0.3 * k as f64 + t0).sin())
+        .collect();
+    let mut b = SmootherProblem::builder(cfg, start)
+        .accel_limits(accel_limits)
+        .max_speed(8.0)
+        .min_speed_along(Vec3::X, 1.0, 1)
+        .min_altitude(2.0)
+        .max_altitude(60.0)
+        .terminal_velocity_target(Vec3::new(CRUISE_MPS, 0.0, 0.0));
+    for k in [n / 4, n / 2, 3 * n / 4, n] {
+        b = b.waypoint(k, nominal(k));
+    }
+    for k in 1..=n {
+        let t = t0 + k as f64 * dt;
+        let o = obstacle(t);
+        let away = (nominal(k) - o).normalized().unwrap_or(Vec3::Y);
+        b = b.half_space(k, away, away.dot(o) + clearance_m);
+    }
+    b.build().expect("bench problem is valid")
+}
+
+fn first_start() -> Knot {
+    Knot {
+        t_s: 0.0,
+        position: Vec3::new(0.0, 0.0, 10.0),
+        velocity: Vec3::new(CRUISE_MPS, 0.0, 0.0),
+        acceleration: Vec3::ZERO,
+    }
+}
+
+/// A receding-horizon loop: `next()` builds the next problem from the last plan.
+struct Replanner {
+    cfg: SmootherConfig,
+    start: Knot,
+    step: usize,
+}
+
+impl Replanner {
+    fn new(cfg: &SmootherConfig) -> Self {
+        Self {
+            cfg: cfg.clone(),
+            start: first_start(),
+            step: 0,
+        }
+    }
+
+    fn problem(&self) -> SmootherProblem {
+        replan(&self.cfg, self.start, self.step / EPISODE)
+    }
+
+    fn advance(&mut self, knots: &[Knot]) {
+        self.step += 1;
+        self.start = if self.step % EPISODE == 0 {
+            first_start()
+        } else if knots.len() > ADVANCE {
+            knots[ADVANCE]
+        } else {
+            fallback_brake_and_climb(self.start, self.cfg.dt_s, ADVANCE, 3.0, 1.0)[ADVANCE]
+        };
+    }
+}
+
+struct Stats {
+    median: Duration,
+    p99: Duration,
+    mean_iterations: f64,
+    solved: usize,
+    total: usize,
+}
+
+/// Time `count` single replans; problems are built outside the timed region.
+fn measure(cfg: &SmootherConfig, count: usize, fresh: bool) -> Stats {
+    let mut smoother = Smoother::new(cfg).unwrap();
+    let mut planner = Replanner::new(cfg);
+    let mut times = Vec::with_capacity(count);
+    let (mut iterations, mut solved) = (0u64, 0);
+    for _ in 0..count {
+        let problem = planner.problem();
+        if fresh {
+            smoother = Smoother::new(cfg).unwrap();
+        }
+        let t = Instant::now();
+        let sol = smoother.solve(black_box(&problem));
+        times.push(t.elapsed());
+        iterations += u64::from(sol.iterations);
+        solved += usize::from(sol.status == SmootherStatus::Solved);
+        planner.advance(&sol.knots);
+    }
+    times.sort();
+    Stats {
+        median: times[count / 2],
+        p99: times[(count * 99) / 100],
+        mean_iterations: iterations as f64 / count as f64,
+        solved,
+        total: count,
+    }
+}
+
+fn bench_replan(c: &mut Criterion) {
+    for n in HORIZONS {
+        let cfg = SmootherConfig {
+            knots: n,
+            ..SmootherConfig::default()
+        };
+        for (label, fresh) in [("reused", false), ("fresh", true)] {
+            let s = measure(&cfg, 1000, fresh);
+            println!(
+                "smoother N={n:2} {label:6}: median {:7.1} us, p99 {:7.1} us, \
+                 {:.1} iterations, {}/{} solved",
+                s.median.as_secs_f64() * 1e6,
+                s.p99.as_secs_f64() * 1e6,
+                s.mean_iterations,
+                s.solved,
+                s.total
+            );
+        }
+        let mut group = c.benchmark_group(format!("smoother_replan_n{n}"));
+        group.bench_function("reused", |b| {
+            let mut smoother = Smoother::new(&cfg).unwrap();
+            let mut planner = Replanner::new(&cfg);
+            b.iter_custom(|iters| {
+                let mut total = Duration::ZERO;
+                for _ in 0..iters {
+                    let problem = planner.problem();
+                    let t = Instant::now();
+                    let sol = smoother.solve(black_box(&problem));
+                    total += t.elapsed();
+                    planner.advance(&sol.knots);
+                }
+                total
+            });
+        });
+        group.finish();
+    }
+}
+
+fn main() {
+    let mut c = Criterion::default().configure_from_args();
+    bench_replan(&mut c);
+    c.final_summary();
+}
