@@ -514,3 +514,24 @@ fn a_realistic_simulated_minute_stays_under_five_megabytes() {
         "{mb:.3} MB per simulated minute exceeds the 5 MB budget"
     );
 }
+
+#[test]
+fn scratch_breakdown() {
+    let base = Spec { frames: 20 * 60, dynamic: 20, lidar_every: 10, lidar_rays: (16, 180), plan_every: 20, event_every: 97, seed: 11 };
+    for (name, spec) in [
+        ("full", base),
+        ("no_lidar", Spec { lidar_every: 100000, ..base }),
+        ("no_dyn", Spec { dynamic: 0, ..base }),
+        ("no_lidar_no_dyn", Spec { dynamic: 0, lidar_every: 100000, ..base }),
+    ] {
+        let path = test_dir("scratch").join(format!("{name}.mcap"));
+        let stats = write(&path, &spec);
+        let bytes = fs::read(&path).unwrap();
+        let mut raw: BTreeMap<String, usize> = BTreeMap::new();
+        for m in mcap::MessageStream::new(&bytes).unwrap() {
+            let m = m.unwrap();
+            *raw.entry(m.channel.topic.clone()).or_default() += m.data.len();
+        }
+        println!("{name}: {} bytes; raw {:?}", stats.bytes, raw);
+    }
+}

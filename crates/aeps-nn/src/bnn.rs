@@ -37,7 +37,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::NnError;
 use crate::dataset::{Dataset, Label, SplitConfig};
-use crate::kernel::{DenseLayer, LANES, Lane, MAX_WIDTH, mlp_lanes};
+use crate::kernel::{DenseLayer, KernelOp, LANES, Lane, LaneKernel, MAX_WIDTH, dispatch};
 use crate::layout::ParamLayout;
 use crate::model_file::{self, ModelKind, NamedTensor};
 use crate::normalization::Normalization;
@@ -48,7 +48,7 @@ use crate::training::{
 };
 
 /// Most Monte Carlo weight sets a predictor draws.
-pub const MAX_MC_SAMPLES: usize = 1024;
+pub const MAX_MC_SAMPLES: usize = 256;
 /// Knots predicted without a heap allocation (features are kept on the stack).
 const STACK_KNOTS: usize = 128;
 
@@ -133,7 +133,7 @@ impl BnnTrainConfig {
             return Err(NnError::config("max_epochs", ">= 1", 0));
         }
         if !(1..=MAX_MC_SAMPLES).contains(&self.mc_samples) {
-            return Err(NnError::config("mc_samples", "in 1..=1024", self.mc_samples));
+            return Err(NnError::config("mc_samples", "in 1..=256", self.mc_samples));
         }
         if !(self.validation_fraction > 0.0 && self.validation_fraction < 1.0) {
             return Err(NnError::config(
@@ -541,34 +541,30 @@ impl BnnPredictor {
                 got: out.len(),
             });
         }
-        let s_inv = 1.0 / self.sets.len() as f64;
-        let (ym, ys) = (self.normalization.target_mean, self.normalization.target_std);
-        let mut buf_a = [[0.0f32; LANES]; MAX_WIDTH];
-        let mut buf_b = [[0.0f32; LANES]; MAX_WIDTH];
-        for (fblock, oblock) in features.chunks(LANES).zip(out.chunks_mut(LANES)) {
-            let x = self.input_lanes(fblock);
-            let (mut sm, mut sm2, mut sv) = ([0.0f64; LANES], [0.0f64; LANES], [0.0f64; LANES]);
-            for set in &self.sets {
-                let o = mlp_lanes(set, &x, &mut buf_a, &mut buf_b);
-                for l in 0..LANES {
-                    let m = f64::from(o[0][l]);
-                    sm[l] += m;
-                    sm2[l] += m * m;
-                    sv[l] += f64::from(o[1][l].clamp(LOG_VAR_MIN, LOG_VAR_MAX)).exp();
-                }
-            }
-            for (l, e) in oblock.iter_mut().enumerate() {
-                let mean = sm[l] * s_inv;
-                let var = (sm2[l] * s_inv - mean * mean).max(0.0) + sv[l] * s_inv;
-                *e = PowerEstimate {
-                    mean_w: ym + ys * mean,
-                    std_w: ys * var.sqrt(),
-                };
-            }
-        }
+        dispatch(PredictOp {
+            p: self,
+            features,
+            out,
+        });
         Ok(())
     }
 
+    /// Run every Monte Carlo set on one block; `visit(set, outputs)`.
+    #[inline(always)]
+    fn sets_block<K: LaneKernel>(
+        &self,
+        kernel: K,
+        x: &[Lane; NUM_FEATURES],
+        mut visit: impl FnMut(usize, &[Lane]),
+    ) {
+        let mut buf_a = [[0.0f32; LANES]; MAX_WIDTH];
+        let mut buf_b = [[0.0f32; LANES]; MAX_WIDTH];
+        for (s, set) in self.sets.iter().enumerate() {
+            visit(s, kernel.mlp(set, x, &mut buf_a, &mut buf_b));
+        }
+    }
+
+    #[inline(always)]
     fn input_lanes(&self, block: &[KnotFeatures]) -> [Lane; NUM_FEATURES] {
         let mut x = [[0.0f32; LANES]; NUM_FEATURES];
         for (l, f) in block.iter().enumerate() {
@@ -583,22 +579,7 @@ impl BnnPredictor {
     /// pass: `[set][row][mean, log variance]` flattened, standardized units.
     #[must_use]
     pub fn network_outputs(&self, features: &[KnotFeatures]) -> Vec<f32> {
-        let n = features.len();
-        let mut out = vec![0.0f32; self.sets.len() * n * 2];
-        let mut buf_a = [[0.0f32; LANES]; MAX_WIDTH];
-        let mut buf_b = [[0.0f32; LANES]; MAX_WIDTH];
-        for (b, block) in features.chunks(LANES).enumerate() {
-            let x = self.input_lanes(block);
-            for (s, set) in self.sets.iter().enumerate() {
-                let o = mlp_lanes(set, &x, &mut buf_a, &mut buf_b);
-                for l in 0..block.len() {
-                    let r = b * LANES + l;
-                    out[(s * n + r) * 2] = o[0][l];
-                    out[(s * n + r) * 2 + 1] = o[1][l];
-                }
-            }
-        }
-        out
+        dispatch(OutputsOp { p: self, features })
     }
 
     /// The same outputs as [`Self::network_outputs`] from burn's forward pass on the
@@ -624,6 +605,67 @@ impl BnnPredictor {
             }
             Ok(all)
         })?
+    }
+}
+
+struct PredictOp<'a> {
+    p: &'a BnnPredictor,
+    features: &'a [KnotFeatures],
+    out: &'a mut [PowerEstimate],
+}
+
+impl KernelOp for PredictOp<'_> {
+    type Output = ();
+    #[inline(always)]
+    fn run<K: LaneKernel>(self, kernel: K) {
+        let p = self.p;
+        let s_inv = 1.0 / p.sets.len() as f64;
+        let (ym, ys) = (p.normalization.target_mean, p.normalization.target_std);
+        for (fblock, oblock) in self.features.chunks(LANES).zip(self.out.chunks_mut(LANES)) {
+            let x = p.input_lanes(fblock);
+            let (mut sm, mut sm2, mut sv) = ([0.0f64; LANES], [0.0f64; LANES], [0.0f64; LANES]);
+            p.sets_block(kernel, &x, |_, o| {
+                for l in 0..LANES {
+                    let m = f64::from(o[0][l]);
+                    sm[l] += m;
+                    sm2[l] += m * m;
+                    sv[l] += f64::from(o[1][l].clamp(LOG_VAR_MIN, LOG_VAR_MAX)).exp();
+                }
+            });
+            for (l, e) in oblock.iter_mut().enumerate() {
+                let mean = sm[l] * s_inv;
+                let var = (sm2[l] * s_inv - mean * mean).max(0.0) + sv[l] * s_inv;
+                *e = PowerEstimate {
+                    mean_w: ym + ys * mean,
+                    std_w: ys * var.sqrt(),
+                };
+            }
+        }
+    }
+}
+
+struct OutputsOp<'a> {
+    p: &'a BnnPredictor,
+    features: &'a [KnotFeatures],
+}
+
+impl KernelOp for OutputsOp<'_> {
+    type Output = Vec<f32>;
+    #[inline(always)]
+    fn run<K: LaneKernel>(self, kernel: K) -> Vec<f32> {
+        let n = self.features.len();
+        let mut out = vec![0.0f32; self.p.sets.len() * n * 2];
+        for (b, block) in self.features.chunks(LANES).enumerate() {
+            let x = self.p.input_lanes(block);
+            self.p.sets_block(kernel, &x, |s, o| {
+                for l in 0..block.len() {
+                    let r = b * LANES + l;
+                    out[(s * n + r) * 2] = o[0][l];
+                    out[(s * n + r) * 2 + 1] = o[1][l];
+                }
+            });
+        }
+        out
     }
 }
 

@@ -1,7 +1,11 @@
 //! Hand-written f32 forward passes for inference: plain arrays, one thread, no burn.
 //!
 //! The dense kernel works on blocks of [`LANES`] samples at once, stored feature-major
-//! (`input[i][lane]`), so that the inner loop over lanes vectorizes.
+//! (`input[i][lane]`), [`OUT_BLOCK`] outputs at a time (independent accumulators).
+//! On x86-64 CPUs with AVX2 and FMA it runs explicit 8-wide fused multiply-adds
+//! through `pulp` (detected at run time, no `unsafe` here); elsewhere a portable loop
+//! computes the same sums in the same order without fusing. So results are
+//! deterministic on a given machine; across machines they may differ in the last bits.
 
 /// Samples per block of the dense kernel.
 pub(crate) const LANES: usize = 8;
@@ -9,9 +13,8 @@ pub(crate) const LANES: usize = 8;
 pub(crate) type Lane = [f32; LANES];
 /// Widest layer the kernels accept (stack buffers are sized by it).
 pub(crate) const MAX_WIDTH: usize = 256;
-
-/// Outputs computed together by the lane kernel (independent accumulators).
-const OUT_BLOCK: usize = 4;
+/// Outputs computed together by the lane kernel.
+pub(crate) const OUT_BLOCK: usize = 8;
 
 /// A dense layer: `y = x W + b`, optionally followed by a ReLU.
 #[derive(Clone, Debug, PartialEq)]
@@ -22,11 +25,11 @@ pub(crate) struct DenseLayer {
     w_t: Vec<f32>,
     /// Biases, `[n_out]`.
     b: Vec<f32>,
-    /// Weights in panels of [`OUT_BLOCK`] outputs, `[n_out / 4][n_in][4]`, zero-padded
-    /// (lane kernel).
+    /// Weights in panels of [`OUT_BLOCK`] outputs, `[n_out / OUT_BLOCK][n_in]`,
+    /// zero-padded (lane kernel).
     panels: Vec<[f32; OUT_BLOCK]>,
     /// Biases padded to a multiple of [`OUT_BLOCK`].
-    b_padded: Vec<f32>,
+    b_padded: Vec<[f32; OUT_BLOCK]>,
     pub(crate) relu: bool,
 }
 
@@ -41,18 +44,18 @@ impl DenseLayer {
         }
         let blocks = n_out.div_ceil(OUT_BLOCK);
         let mut panels = vec![[0.0; OUT_BLOCK]; blocks * n_in];
+        let mut b_padded = vec![[0.0; OUT_BLOCK]; blocks];
         for jb in 0..blocks {
-            for i in 0..n_in {
-                for q in 0..OUT_BLOCK {
-                    let j = jb * OUT_BLOCK + q;
-                    if j < n_out {
+            for q in 0..OUT_BLOCK {
+                let j = jb * OUT_BLOCK + q;
+                if j < n_out {
+                    b_padded[jb][q] = b[j];
+                    for i in 0..n_in {
                         panels[jb * n_in + i][q] = w[i * n_out + j];
                     }
                 }
             }
         }
-        let mut b_padded = b.to_vec();
-        b_padded.resize(blocks * OUT_BLOCK, 0.0);
         DenseLayer {
             n_in,
             n_out,
@@ -61,38 +64,6 @@ impl DenseLayer {
             panels,
             b_padded,
             relu,
-        }
-    }
-
-    /// One block of [`LANES`] samples: `input[..n_in]` to `output[..n_out]`.
-    #[inline(always)]
-    pub(crate) fn forward_lanes(&self, input: &[Lane], output: &mut [Lane]) {
-        let input = &input[..self.n_in];
-        for (jb, (panel, bias)) in self
-            .panels
-            .chunks_exact(self.n_in)
-            .zip(self.b_padded.chunks_exact(OUT_BLOCK))
-            .enumerate()
-        {
-            let mut acc = [[0.0f32; LANES]; OUT_BLOCK];
-            for (a, &b) in acc.iter_mut().zip(bias) {
-                *a = [b; LANES];
-            }
-            for (w, x) in panel.iter().zip(input) {
-                for (a, &wq) in acc.iter_mut().zip(w) {
-                    for l in 0..LANES {
-                        a[l] += wq * x[l];
-                    }
-                }
-            }
-            if self.relu {
-                for a in acc.iter_mut().flatten() {
-                    *a = a.max(0.0);
-                }
-            }
-            let j0 = jb * OUT_BLOCK;
-            let valid = (self.n_out - j0).min(OUT_BLOCK);
-            output[j0..j0 + valid].copy_from_slice(&acc[..valid]);
         }
     }
 
@@ -114,23 +85,154 @@ impl DenseLayer {
     }
 }
 
-/// Run a stack of dense layers on one block; returns the last layer's output lanes.
-#[inline(always)]
-pub(crate) fn mlp_lanes<'a>(
-    layers: &[DenseLayer],
-    input: &[Lane],
-    buf_a: &'a mut [Lane],
-    buf_b: &'a mut [Lane],
-) -> &'a [Lane] {
-    let (mut src, mut dst) = (buf_a, buf_b);
-    layers[0].forward_lanes(input, src);
-    let mut width = layers[0].n_out;
-    for layer in &layers[1..] {
-        layer.forward_lanes(&src[..width], dst);
-        width = layer.n_out;
-        std::mem::swap(&mut src, &mut dst);
+/// A way to run the lane kernel (portable or SIMD).
+pub(crate) trait LaneKernel: Copy {
+    /// One block of [`LANES`] samples through `layer`: `input[..n_in]` to
+    /// `output[..n_out]`.
+    fn dense(self, layer: &DenseLayer, input: &[Lane], output: &mut [Lane]);
+
+    /// A stack of dense layers on one block; returns the last layer's output lanes.
+    #[inline(always)]
+    fn mlp<'a>(
+        self,
+        layers: &[DenseLayer],
+        input: &[Lane],
+        buf_a: &'a mut [Lane],
+        buf_b: &'a mut [Lane],
+    ) -> &'a [Lane] {
+        let (mut src, mut dst) = (buf_a, buf_b);
+        self.dense(&layers[0], input, src);
+        let mut width = layers[0].n_out;
+        for layer in &layers[1..] {
+            self.dense(layer, &src[..width], dst);
+            width = layer.n_out;
+            std::mem::swap(&mut src, &mut dst);
+        }
+        &src[..width]
     }
-    &src[..width]
+}
+
+/// The portable lane kernel (separate multiply and add).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Portable;
+
+impl LaneKernel for Portable {
+    #[inline(always)]
+    fn dense(self, layer: &DenseLayer, input: &[Lane], output: &mut [Lane]) {
+        let input = &input[..layer.n_in];
+        for (jb, (panel, bias)) in layer
+            .panels
+            .chunks_exact(layer.n_in)
+            .zip(&layer.b_padded)
+            .enumerate()
+        {
+            let mut acc = [[0.0f32; LANES]; OUT_BLOCK];
+            for (a, &b) in acc.iter_mut().zip(bias) {
+                *a = [b; LANES];
+            }
+            for (w, x) in panel.iter().zip(input) {
+                for (a, &wq) in acc.iter_mut().zip(w) {
+                    for l in 0..LANES {
+                        a[l] += wq * x[l];
+                    }
+                }
+            }
+            if layer.relu {
+                for a in acc.iter_mut().flatten() {
+                    *a = a.max(0.0);
+                }
+            }
+            let j0 = jb * OUT_BLOCK;
+            let valid = (layer.n_out - j0).min(OUT_BLOCK);
+            output[j0..j0 + valid].copy_from_slice(&acc[..valid]);
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+pub(crate) use x86::Avx2;
+
+#[cfg(target_arch = "x86_64")]
+mod x86 {
+    use pulp::f32x8;
+    use pulp::x86::V3;
+
+    use super::{DenseLayer, LANES, Lane, LaneKernel, OUT_BLOCK};
+
+    /// The AVX2 + FMA lane kernel (8-wide fused multiply-add).
+    #[derive(Clone, Copy, Debug)]
+    pub(crate) struct Avx2(pub(crate) V3);
+
+    impl Avx2 {
+        pub(crate) fn try_new() -> Option<Self> {
+            V3::try_new().map(Avx2)
+        }
+    }
+
+    impl LaneKernel for Avx2 {
+        #[inline(always)]
+        fn dense(self, layer: &DenseLayer, input: &[Lane], output: &mut [Lane]) {
+            const _: () = assert!(LANES == 8 && OUT_BLOCK == 8);
+            let s = self.0;
+            let input = &input[..layer.n_in];
+            let zero = s.splat_f32x8(0.0);
+            for (jb, (panel, bias)) in layer
+                .panels
+                .chunks_exact(layer.n_in)
+                .zip(&layer.b_padded)
+                .enumerate()
+            {
+                let mut acc = [zero; OUT_BLOCK];
+                for (a, &b) in acc.iter_mut().zip(bias) {
+                    *a = s.splat_f32x8(b);
+                }
+                for (w, x) in panel.iter().zip(input) {
+                    let xv: f32x8 = pulp::bytemuck::cast(*x);
+                    for (a, &wq) in acc.iter_mut().zip(w) {
+                        *a = s.mul_add_f32x8(s.splat_f32x8(wq), xv, *a);
+                    }
+                }
+                if layer.relu {
+                    for a in &mut acc {
+                        *a = s.max_f32x8(*a, zero);
+                    }
+                }
+                let j0 = jb * OUT_BLOCK;
+                let valid = (layer.n_out - j0).min(OUT_BLOCK);
+                for (o, a) in output[j0..j0 + valid].iter_mut().zip(&acc) {
+                    *o = pulp::bytemuck::cast(*a);
+                }
+            }
+        }
+    }
+}
+
+/// Work that runs a lane kernel; [`dispatch`] picks the kernel.
+pub(crate) trait KernelOp {
+    type Output;
+    fn run<K: LaneKernel>(self, kernel: K) -> Self::Output;
+}
+
+#[cfg(target_arch = "x86_64")]
+struct Dispatch<Op>(Op, Avx2);
+
+#[cfg(target_arch = "x86_64")]
+impl<Op: KernelOp> pulp::WithSimd for Dispatch<Op> {
+    type Output = Op::Output;
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) -> Self::Output {
+        self.0.run(self.1)
+    }
+}
+
+/// Run `op` with the best lane kernel of this CPU.
+#[inline]
+pub(crate) fn dispatch<Op: KernelOp>(op: Op) -> Op::Output {
+    #[cfg(target_arch = "x86_64")]
+    if let Some(k) = Avx2::try_new() {
+        return pulp::Simd::vectorize(k.0, Dispatch(op, k));
+    }
+    op.run(Portable)
 }
 
 #[cfg(test)]
@@ -144,6 +246,7 @@ mod tests {
         let b = [0.1, -3.0];
         let layer = DenseLayer::from_row_major(3, 2, &w, &b, true);
         assert_eq!(layer.panels.len(), 3);
+        assert_eq!(layer.b_padded.len(), 1);
         let x = [2.0f32, 1.0, 4.0];
         let direct = [
             (0.1f32 + 2.0 * 1.0 + 0.5 - 0.25 * 4.0).max(0.0),
@@ -153,9 +256,18 @@ mod tests {
         layer.forward_rows(&x, &mut out);
         assert_eq!(out, direct);
         let input: Vec<Lane> = x.iter().map(|&v| [v; LANES]).collect();
-        let mut o = [[0.0f32; LANES]; 2];
-        layer.forward_lanes(&input, &mut o);
-        assert_eq!(o[0][3], direct[0]);
-        assert_eq!(o[1][7], direct[1]);
+        struct One<'a>(&'a DenseLayer, &'a [Lane]);
+        impl KernelOp for One<'_> {
+            type Output = [Lane; 2];
+            fn run<K: LaneKernel>(self, k: K) -> [Lane; 2] {
+                let mut o = [[0.0f32; LANES]; 2];
+                k.dense(self.0, self.1, &mut o);
+                o
+            }
+        }
+        for o in [One(&layer, &input).run(Portable), dispatch(One(&layer, &input))] {
+            assert_eq!(o[0][3], direct[0]);
+            assert_eq!(o[1][7], direct[1]);
+        }
     }
 }

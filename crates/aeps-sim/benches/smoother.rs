@@ -96,7 +96,7 @@ impl Replanner {
 
     fn advance(&mut self, knots: &[Knot]) {
         self.step += 1;
-        self.start = if self.step % EPISODE == 0 {
+        self.start = if self.step.is_multiple_of(EPISODE) {
             first_start()
         } else if knots.len() > ADVANCE {
             knots[ADVANCE]

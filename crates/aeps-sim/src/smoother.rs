@@ -940,14 +940,14 @@ impl Workspace {
         // Zero cone. The dynamics with the velocity eliminated: the first interval
         // `p[1] - dt^2 a[1]/6 = p[0] + dt v[0] + dt^2 a[0]/3`, then the cubic-spline
         // relations `p[k+1] - 2 p[k] + p[k-1] = dt^2 (a[k-1] + 4 a[k] + a[k+1]) / 6`.
-        for c in 0..3 {
+        for (c, v0c) in v0.into_iter().enumerate() {
             self.add(&[
                 term(1, FP, c, 1.0),
                 term(1, FA, c, -h / 6.0),
                 term(0, FP, c, -1.0),
                 term(0, FA, c, -h / 3.0),
             ]);
-            self.end_row(-dt * v0[c]);
+            self.end_row(-dt * v0c);
         }
         for k in 1..n {
             for c in 0..3 {

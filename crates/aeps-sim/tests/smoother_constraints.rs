@@ -138,7 +138,6 @@ fn thrust_cone_about_gravity_bounds_the_thrust_acceleration() {
 #[test]
 fn minimum_speed_along_a_direction_binds() {
     let cfg = SmootherConfig::default();
-    let n = cfg.knots;
     // Hard stop at a point: without the bound the UAV would slow to 0.
     let stop = start().position + Vec3::new(12.0, 0.0, 0.0);
     let base = || {
@@ -161,8 +160,7 @@ fn minimum_speed_along_a_direction_binds() {
     );
     assert_eq!(bounded.status, SmootherStatus::Solved);
     let v = slowest(&bounded, 1);
-    assert!(v >= 2.0 - 1e-6 && v < 2.0 + 1e-4, "slowest {v}");
-    let _ = n;
+    assert!((2.0 - 1e-6..2.0 + 1e-4).contains(&v), "slowest {v}");
 }
 
 #[test]
