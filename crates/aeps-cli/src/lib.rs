@@ -4,5 +4,8 @@
 //! paired missions in parallel ([`run`]), aggregates them ([`stats`]) and writes MCAP
 //! logs ([`mcap_log`]). It owns no physics.
 pub mod mcap_log;
+pub mod merge;
+pub mod report;
 pub mod run;
+pub mod schema;
 pub mod stats;

@@ -1,16 +1,21 @@
 //! Graph neural network power predictor over the trajectory's waypoint graph.
 //!
-//! - Graph: one node per knot; edges between consecutive knots, both directions (a
-//!   chain). Node inputs ([`GNN_INPUTS`]): the knot's [`KnotFeatures`] (speed,
-//!   |acceleration|, climb rate, |curvature|, the trajectory's length and mean
-//!   |curvature|) and its position relative to the first knot (m), standardized with
-//!   the training set's statistics.
+//! - Graph: one node per knot; directed edges between consecutive knots, both
+//!   directions (a chain), typed "from the predecessor" and "from the successor".
+//!   Node inputs ([`GNN_INPUTS`]): the knot's [`KnotFeatures`] (speed, |acceleration|,
+//!   climb rate, |curvature|, the trajectory's length and mean |curvature|) and its
+//!   position relative to the first knot as distance along the path (m) and height
+//!   (m), standardized with the training set's statistics. (Horizontal x/y offsets
+//!   are left out: they depend on the plan's heading, not its power.)
 //! - Network (hidden width H, default 32): an encoder `h = relu(x W_e + b_e)`, then
-//!   `rounds` (default 2) of GraphSAGE-style message passing with mean aggregation,
-//!   `h = relu(h W_self + b + mean_{j in N(i)} h_j W_nb)` (computed with shifted copies
-//!   of the node matrix since the graph is a chain), then mean pooling over the graph
-//!   and a readout per node `r = relu(h W_rn + b_rn + pool(h) W_rg)`,
-//!   `out = r W_o + b_o` = (mean, log noise variance) of the standardized power.
+//!   `rounds` (default 3) of GraphSAGE-style message passing,
+//!   `h_i = relu(h_i W_self + b + h_{i-1} W_prev + h_{i+1} W_next)` (a missing
+//!   neighbour contributes 0; computed with shifted copies of the node matrix since
+//!   the graph is a chain). Typed edges let the network tell speeding up from
+//!   braking, which mean aggregation over undirected neighbours cannot and the
+//!   per-knot features do not say. Then mean pooling over the graph and a readout per
+//!   node `r = relu(h W_rn + b_rn + pool(h) W_rg)`, `out = r W_o + b_o` = (mean, log
+//!   noise variance) of the standardized power.
 //! - Training: Adam on the Gaussian NLL, batches of whole trajectories of about
 //!   `batch_size` knots (1100), early stopping on the validation NLL, all randomness
 //!   from ChaCha streams of `seed`, on one thread (bit-identical reruns).
@@ -46,8 +51,9 @@ use crate::training::{
     tensor1, tensor2, to_vec,
 };
 
-/// Node inputs: the knot features and the position relative to the first knot.
-pub const GNN_INPUTS: usize = NUM_FEATURES + 3;
+/// Node inputs: the knot features, the distance along the path from the first knot
+/// and the height relative to it.
+pub const GNN_INPUTS: usize = NUM_FEATURES + 2;
 
 /// Hyperparameters of the GNN (serde; unknown fields are refused).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -55,7 +61,7 @@ pub const GNN_INPUTS: usize = NUM_FEATURES + 3;
 pub struct GnnTrainConfig {
     /// Hidden width of every layer. Default 32.
     pub hidden: usize,
-    /// Rounds of message passing. Default 2.
+    /// Rounds of message passing. Default 3.
     pub rounds: usize,
     /// Training target. Default `simulated`.
     pub label: Label,
@@ -77,7 +83,7 @@ impl Default for GnnTrainConfig {
     fn default() -> Self {
         GnnTrainConfig {
             hidden: 32,
-            rounds: 2,
+            rounds: 3,
             label: Label::Simulated,
             learning_rate: 0.005,
             batch_size: 1100,
@@ -170,7 +176,8 @@ impl GnnLayout {
         p.push("encoder", n_inputs, hidden, true);
         for r in 0..rounds {
             p.push(&format!("round{r}.self"), hidden, hidden, true);
-            p.push(&format!("round{r}.neighbour"), hidden, hidden, false);
+            p.push(&format!("round{r}.prev"), hidden, hidden, false);
+            p.push(&format!("round{r}.next"), hidden, hidden, false);
         }
         p.push("readout.node", hidden, hidden, true);
         p.push("readout.graph", hidden, hidden, false);
@@ -178,19 +185,22 @@ impl GnnLayout {
         GnnLayout { params: p, rounds }
     }
     fn self_layer(r: usize) -> usize {
-        1 + 2 * r
+        1 + 3 * r
     }
-    fn neighbour_layer(r: usize) -> usize {
-        2 + 2 * r
+    fn prev_layer(r: usize) -> usize {
+        2 + 3 * r
+    }
+    fn next_layer(r: usize) -> usize {
+        3 + 3 * r
     }
     fn readout_node(&self) -> usize {
-        1 + 2 * self.rounds
+        1 + 3 * self.rounds
     }
     fn readout_graph(&self) -> usize {
-        2 + 2 * self.rounds
+        2 + 3 * self.rounds
     }
     fn output(&self) -> usize {
-        3 + 2 * self.rounds
+        3 + 3 * self.rounds
     }
 
     /// burn's forward pass over a batch of graphs.
@@ -198,8 +208,12 @@ impl GnnLayout {
         let p = &self.params;
         let mut h = relu(p.apply(w, ENCODER, b.x.clone()));
         for r in 0..self.rounds {
-            let nb = b.neighbour_mean(h.clone());
-            h = relu(p.apply(w, Self::self_layer(r), h) + p.apply(w, Self::neighbour_layer(r), nb));
+            let (prev, next) = b.neighbours(h.clone());
+            h = relu(
+                p.apply(w, Self::self_layer(r), h)
+                    + p.apply(w, Self::prev_layer(r), prev)
+                    + p.apply(w, Self::next_layer(r), next),
+            );
         }
         let pooled = b.pool.clone().matmul(h.clone());
         let graph_term = b.broadcast.clone().matmul(p.apply(w, self.readout_graph(), pooled));
@@ -230,11 +244,16 @@ impl GnnConfig {
 /// Node inputs of one graph, row-major `[len][GNN_INPUTS]`, raw units.
 fn node_inputs(features: &[KnotFeatures], positions: impl Iterator<Item = [f64; 3]>) -> Vec<f64> {
     let mut rows = Vec::with_capacity(features.len() * GNN_INPUTS);
-    let mut origin = None;
+    let (mut first, mut last): (Option<[f64; 3]>, Option<[f64; 3]>) = (None, None);
+    let mut along = 0.0;
     for (f, p) in features.iter().zip(positions) {
-        let o = *origin.get_or_insert(p);
+        let o = *first.get_or_insert(p);
+        if let Some(q) = last {
+            along += ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt();
+        }
+        last = Some(p);
         rows.extend_from_slice(&f.to_array());
-        rows.extend_from_slice(&[p[0] - o[0], p[1] - o[1], p[2] - o[2]]);
+        rows.extend_from_slice(&[along, p[2] - o[2]]);
     }
     rows
 }
@@ -258,8 +277,6 @@ struct GraphBatch {
     has_prev: Tensor<2>,
     /// 1 where the node has a successor in its graph, `[n, 1]`.
     has_next: Tensor<2>,
-    /// 1 / number of neighbours (0 for a lone node), `[n, 1]`.
-    inv_degree: Tensor<2>,
     /// Mean pooling `[graphs, n]`.
     pool: Tensor<2>,
     /// One-hot graph membership `[n, graphs]`.
@@ -272,7 +289,7 @@ impl GraphBatch {
         let n: usize = graphs.iter().map(|g| g.y.len()).sum();
         let ng = graphs.len();
         let (mut x, mut y) = (Vec::with_capacity(n * GNN_INPUTS), Vec::with_capacity(n));
-        let (mut prev, mut next, mut inv) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        let (mut prev, mut next) = (vec![0.0; n], vec![0.0; n]);
         let (mut pool, mut bc) = (vec![0.0; ng * n], vec![0.0; n * ng]);
         let mut start = 0;
         for (gi, g) in graphs.iter().enumerate() {
@@ -284,8 +301,6 @@ impl GraphBatch {
                 let (p, q) = (k > 0, k + 1 < len);
                 prev[i] = f32::from(u8::from(p));
                 next[i] = f32::from(u8::from(q));
-                let deg = usize::from(p) + usize::from(q);
-                inv[i] = if deg > 0 { 1.0 / deg as f32 } else { 0.0 };
                 pool[gi * n + i] = 1.0 / len as f32;
                 bc[i * ng + gi] = 1.0;
             }
@@ -296,24 +311,24 @@ impl GraphBatch {
             y: tensor2(y, n, 1, device),
             has_prev: tensor2(prev, n, 1, device),
             has_next: tensor2(next, n, 1, device),
-            inv_degree: tensor2(inv, n, 1, device),
             pool: tensor2(pool, ng, n, device),
             broadcast: tensor2(bc, n, ng, device),
             n,
         }
     }
 
-    /// Mean of each node's chain neighbours: shift the node matrix down and up by one
-    /// row, mask the rows that cross a graph boundary, average.
-    fn neighbour_mean(&self, h: Tensor<2>) -> Tensor<2> {
+    /// Each node's predecessor and successor rows (0 where there is none): the node
+    /// matrix shifted down and up by one row, masked where a shift crosses a graph
+    /// boundary.
+    fn neighbours(&self, h: Tensor<2>) -> (Tensor<2>, Tensor<2>) {
         let [n, d] = h.dims();
         if n < 2 {
-            return h.zeros_like();
+            return (h.clone().zeros_like(), h.zeros_like());
         }
         let zero = Tensor::<2>::zeros([1, d], &h.device());
         let prev = Tensor::cat(vec![zero.clone(), h.clone().slice([0..n - 1, 0..d])], 0);
         let next = Tensor::cat(vec![h.slice([1..n, 0..d]), zero], 0);
-        (prev * self.has_prev.clone() + next * self.has_next.clone()) * self.inv_degree.clone()
+        (prev * self.has_prev.clone(), next * self.has_next.clone())
     }
 }
 
@@ -474,7 +489,8 @@ fn run_training(
 #[derive(Clone, Debug)]
 struct GnnKernel {
     encoder: DenseLayer,
-    rounds: Vec<(DenseLayer, DenseLayer)>,
+    /// (self, prev, next) per round.
+    rounds: Vec<[DenseLayer; 3]>,
     readout_node: DenseLayer,
     readout_graph: DenseLayer,
     output: DenseLayer,
@@ -515,10 +531,11 @@ impl GnnPredictor {
             encoder: p.kernel_layer(&weights, ENCODER, true),
             rounds: (0..config.rounds)
                 .map(|r| {
-                    (
+                    [
                         p.kernel_layer(&weights, GnnLayout::self_layer(r), false),
-                        p.kernel_layer(&weights, GnnLayout::neighbour_layer(r), false),
-                    )
+                        p.kernel_layer(&weights, GnnLayout::prev_layer(r), false),
+                        p.kernel_layer(&weights, GnnLayout::next_layer(r), false),
+                    ]
                 })
                 .collect(),
             readout_node: p.kernel_layer(&weights, layout.readout_node(), false),
@@ -640,31 +657,25 @@ impl GnnPredictor {
         let n = x.len() / GNN_INPUTS;
         let mut h = vec![0.0f32; n * hd];
         k.encoder.forward_rows(x, &mut h);
-        let (mut nb, mut a, mut b) = (vec![0.0f32; n * hd], vec![0.0f32; n * hd], vec![0.0f32; n * hd]);
-        for (self_l, nb_l) in &k.rounds {
-            for i in 0..n {
-                let row = &mut nb[i * hd..(i + 1) * hd];
-                row.fill(0.0);
-                let mut deg = 0.0f32;
-                for j in [i.wrapping_sub(1), i + 1] {
-                    if j < n {
-                        deg += 1.0;
-                        for (r, v) in row.iter_mut().zip(&h[j * hd..(j + 1) * hd]) {
-                            *r += v;
-                        }
-                    }
-                }
-                if deg > 0.0 {
-                    let inv = 1.0 / deg;
-                    for r in row.iter_mut() {
-                        *r *= inv;
-                    }
+        let (mut a, mut b) = (vec![0.0f32; n * hd], vec![0.0f32; n * hd]);
+        for [self_l, prev_l, next_l] in &k.rounds {
+            // a = h W_self + b; b = h W_prev (zero bias); then h_i = relu(a_i +
+            // b_{i-1} + (h W_next)_{i+1}).
+            self_l.forward_rows(&h, &mut a);
+            prev_l.forward_rows(&h, &mut b);
+            for i in 1..n {
+                for (x, y) in a[i * hd..(i + 1) * hd].iter_mut().zip(&b[(i - 1) * hd..i * hd]) {
+                    *x += y;
                 }
             }
-            self_l.forward_rows(&h, &mut a);
-            nb_l.forward_rows(&nb, &mut b);
-            for ((hv, av), bv) in h.iter_mut().zip(&a).zip(&b) {
-                *hv = (av + bv).max(0.0);
+            next_l.forward_rows(&h, &mut b);
+            for i in 0..n.saturating_sub(1) {
+                for (x, y) in a[i * hd..(i + 1) * hd].iter_mut().zip(&b[(i + 1) * hd..(i + 2) * hd]) {
+                    *x += y;
+                }
+            }
+            for (hv, av) in h.iter_mut().zip(&a) {
+                *hv = av.max(0.0);
             }
         }
         let mut pooled = vec![0.0f32; hd];
@@ -723,12 +734,46 @@ mod tests {
     use super::*;
 
     #[test]
+    fn batched_burn_forward_equals_the_kernel_per_graph() {
+        let cfg = GnnTrainConfig { hidden: 8, ..GnnTrainConfig::default() };
+        let layout = GnnLayout::new(GNN_INPUTS, 8, 2);
+        let w = layout.params.init(&mut rng_for(3, Stream::Init));
+        let norm = Normalization {
+            input_mean: vec![0.0; GNN_INPUTS],
+            input_std: vec![1.0; GNN_INPUTS],
+            target_mean: 0.0,
+            target_std: 1.0,
+        };
+        let p = GnnPredictor::from_parts(cfg, norm, w.clone(), String::new()).unwrap();
+        let graphs: Vec<Graph> = [5usize, 1, 7]
+            .iter()
+            .enumerate()
+            .map(|(g, &len)| Graph {
+                x: (0..len * GNN_INPUTS)
+                    .map(|i| ((i * 7 + g * 3) % 11) as f32 / 5.0 - 1.0)
+                    .collect(),
+                y: vec![0.0; len],
+            })
+            .collect();
+        let refs: Vec<&Graph> = graphs.iter().collect();
+        let device = Device::flex();
+        let b = GraphBatch::new(&refs, &device);
+        let burn = to_vec(layout.forward(&tensor1(w, &device), &b)).unwrap();
+        let kernel: Vec<f32> = graphs.iter().flat_map(|g| p.kernel_forward(&g.x)).collect();
+        assert_eq!(burn.len(), kernel.len());
+        for (a, k) in burn.iter().zip(&kernel) {
+            assert!((a - k).abs() < 1e-5, "{a} vs {k}");
+        }
+    }
+
+    #[test]
     fn layout_names_every_layer() {
         let l = GnnLayout::new(GNN_INPUTS, 8, 2);
         let names: Vec<String> = l.params.pieces().into_iter().map(|p| p.0).collect();
         assert_eq!(names[0], "encoder.weight");
-        assert!(names.contains(&"round1.neighbour.weight".to_string()));
-        assert!(!names.contains(&"round1.neighbour.bias".to_string()));
+        assert!(names.contains(&"round1.prev.weight".to_string()));
+        assert!(names.contains(&"round1.next.weight".to_string()));
+        assert!(!names.contains(&"round1.next.bias".to_string()));
         assert_eq!(names.last().unwrap(), "output.bias");
         assert_eq!(l.params.slots[l.output()].n_out, 2);
     }

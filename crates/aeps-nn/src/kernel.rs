@@ -182,16 +182,27 @@ mod x86 {
                 .zip(&layer.b_padded)
                 .enumerate()
             {
-                let mut acc = [zero; OUT_BLOCK];
-                for (a, &b) in acc.iter_mut().zip(bias) {
-                    *a = s.splat_f32x8(b);
-                }
+                // Eight named accumulators (an array would be kept in memory).
+                let mut a0 = s.splat_f32x8(bias[0]);
+                let mut a1 = s.splat_f32x8(bias[1]);
+                let mut a2 = s.splat_f32x8(bias[2]);
+                let mut a3 = s.splat_f32x8(bias[3]);
+                let mut a4 = s.splat_f32x8(bias[4]);
+                let mut a5 = s.splat_f32x8(bias[5]);
+                let mut a6 = s.splat_f32x8(bias[6]);
+                let mut a7 = s.splat_f32x8(bias[7]);
                 for (w, x) in panel.iter().zip(input) {
                     let xv: f32x8 = pulp::bytemuck::cast(*x);
-                    for (a, &wq) in acc.iter_mut().zip(w) {
-                        *a = s.mul_add_f32x8(s.splat_f32x8(wq), xv, *a);
-                    }
+                    a0 = s.mul_add_f32x8(s.splat_f32x8(w[0]), xv, a0);
+                    a1 = s.mul_add_f32x8(s.splat_f32x8(w[1]), xv, a1);
+                    a2 = s.mul_add_f32x8(s.splat_f32x8(w[2]), xv, a2);
+                    a3 = s.mul_add_f32x8(s.splat_f32x8(w[3]), xv, a3);
+                    a4 = s.mul_add_f32x8(s.splat_f32x8(w[4]), xv, a4);
+                    a5 = s.mul_add_f32x8(s.splat_f32x8(w[5]), xv, a5);
+                    a6 = s.mul_add_f32x8(s.splat_f32x8(w[6]), xv, a6);
+                    a7 = s.mul_add_f32x8(s.splat_f32x8(w[7]), xv, a7);
                 }
+                let mut acc = [a0, a1, a2, a3, a4, a5, a6, a7];
                 if layer.relu {
                     for a in &mut acc {
                         *a = s.max_f32x8(*a, zero);

@@ -4,10 +4,20 @@
 //!
 //! Each trajectory is a kinematic flight sampled every `dt_s` (0.1 s): piecewise
 //! segments (0.5 to 2 s) with a target speed in `[min_speed_mps, max_speed_mps]`
-//! (first-order response, |along-track acceleration| <= 4 m/s^2), a turn of curvature
-//! up to `max_curvature_per_m` (lateral acceleration capped at
+//! (first-order response, |along-track acceleration| <=
+//! `max_along_track_acceleration_mps2`), a turn of curvature up to
+//! `max_curvature_per_m` (lateral acceleration capped at
 //! `max_lateral_acceleration_mps2`), and a target climb rate in
-//! `[-max_climb_rate_mps, max_climb_rate_mps]` (|vertical acceleration| <= 1 m/s^2).
+//! `[-max_climb_rate_mps, max_climb_rate_mps]` (|vertical acceleration| <=
+//! `max_vertical_acceleration_mps2`). A trajectory starts at a random speed and, half
+//! of the time, a random climb rate.
+//!
+//! The per-knot features (speed, |acceleration|, climb rate, |curvature|) do not say
+//! whether the UAV speeds up or brakes, nor its vertical acceleration, and the Liu
+//! power depends on both: with the default accelerations the power is not a function
+//! of the features alone. With both accelerations set to 0 (speed and climb rate
+//! constant along a trajectory, turns only) it is, and `simulated_w` then deviates
+//! from a function of the features by the stated noise alone.
 //!
 //! Labels (W): `physics_w` = `LiuModel::iris_plus(0.9)` on the plan in still air,
 //! `paper_label_w` = [`aeps_core::predictor::paper_label_w`], and
@@ -53,6 +63,10 @@ pub struct SyntheticConfig {
     pub max_lateral_acceleration_mps2: f64,
     /// Largest target climb rate (m/s). Default 2.
     pub max_climb_rate_mps: f64,
+    /// Largest |along-track acceleration| (m/s^2). Default 4.
+    pub max_along_track_acceleration_mps2: f64,
+    /// Largest |vertical acceleration| (m/s^2). Default 1.
+    pub max_vertical_acceleration_mps2: f64,
     /// Standard deviation of the Gaussian noise of `simulated_w` (W). Default 2.
     pub noise_std_w: f64,
 }
@@ -70,6 +84,8 @@ impl Default for SyntheticConfig {
             max_curvature_per_m: 1.0,
             max_lateral_acceleration_mps2: 15.0,
             max_climb_rate_mps: 2.0,
+            max_along_track_acceleration_mps2: 4.0,
+            max_vertical_acceleration_mps2: 1.0,
             noise_std_w: 2.0,
         }
     }
@@ -118,6 +134,8 @@ impl SyntheticConfig {
         for (field, v) in [
             ("max_curvature_per_m", self.max_curvature_per_m),
             ("max_climb_rate_mps", self.max_climb_rate_mps),
+            ("max_along_track_acceleration_mps2", self.max_along_track_acceleration_mps2),
+            ("max_vertical_acceleration_mps2", self.max_vertical_acceleration_mps2),
             ("noise_std_w", self.noise_std_w),
         ] {
             if !(v.is_finite() && v >= 0.0) {
@@ -180,8 +198,8 @@ impl SyntheticConfig {
         const TAU_SPEED_S: f64 = 0.8;
         const TAU_CURVATURE_S: f64 = 0.3;
         const TAU_CLIMB_S: f64 = 1.0;
-        const MAX_ALONG_MPS2: f64 = 4.0;
-        const MAX_VERTICAL_MPS2: f64 = 1.0;
+        let max_along = self.max_along_track_acceleration_mps2;
+        let max_vertical = self.max_vertical_acceleration_mps2;
         let n = rng.random_range(self.min_knots..=self.max_knots);
         let uniform = |rng: &mut dyn rand::RngCore, lo: f64, hi: f64| {
             if hi > lo {
@@ -197,16 +215,20 @@ impl SyntheticConfig {
         );
         let mut vh = uniform(rng, self.min_speed_mps, self.max_speed_mps);
         let mut heading = uniform(rng, -std::f64::consts::PI, std::f64::consts::PI);
-        let mut vz = 0.0;
+        let mut vz = if rng.random::<f64>() < 0.5 {
+            0.0
+        } else {
+            uniform(rng, -self.max_climb_rate_mps, self.max_climb_rate_mps)
+        };
         let mut kappa = 0.0;
-        let (mut v_target, mut k_target, mut vz_target) = (vh, 0.0, 0.0);
+        let (mut v_target, mut k_target, mut vz_target) = (vh, 0.0, vz);
         let mut segment_left = 0.0;
         let h = self.dt_s / SUBSTEPS as f64;
         let mut knots = Vec::with_capacity(n);
         let state_rates = |vh: f64, vz: f64, kappa: f64, v_t: f64, k_t: f64, vz_t: f64| {
-            let a_t = ((v_t - vh) / TAU_SPEED_S).clamp(-MAX_ALONG_MPS2, MAX_ALONG_MPS2);
+            let a_t = ((v_t - vh) / TAU_SPEED_S).clamp(-max_along, max_along);
             let dk = (k_t - kappa) / TAU_CURVATURE_S;
-            let a_z = ((vz_t - vz) / TAU_CLIMB_S).clamp(-MAX_VERTICAL_MPS2, MAX_VERTICAL_MPS2);
+            let a_z = ((vz_t - vz) / TAU_CLIMB_S).clamp(-max_vertical, max_vertical);
             (a_t, dk, a_z)
         };
         let k_limit = |vh: f64| {

@@ -1,52 +1,53 @@
 //! Scratch timing (temporary).
-use aeps_core::predictor::{PowerEstimate, PowerPredictor};
 use aeps_nn::*;
 use std::time::Instant;
 
-#[test]
-fn scratch() {
+fn data() -> DatasetSplit {
     let data = SyntheticConfig { num_trajectories: 44, ..Default::default() }.generate().unwrap();
-    let split = data.split(&SplitConfig { seed: 1, validation_fraction: 0.15, test_fraction: 0.15 }).unwrap();
-    println!("train {} val {} test {}", split.train.len(), split.validation.len(), split.test.len());
-    let cfg = BnnTrainConfig { max_epochs: 300, patience: 2000, ..Default::default() };
-    let t = Instant::now();
-    let (bnn, rep) = train_bnn_with_validation(&split.train, &split.validation, &cfg).unwrap();
-    let el = t.elapsed();
-    println!("epochs {} best {} in {:?} = {:?}/epoch; best val {}", rep.epochs, rep.best_epoch, el, el / rep.epochs as u32, rep.best_validation_loss);
-    for e in [0, 10, 50, 100, 200, 299] { if e < rep.train_loss.len() { println!("ep {e}: train {:.4} val {:.4}", rep.train_loss[e], rep.validation_loss[e]); } }
-    let m = evaluate(&bnn, &split.test).unwrap();
+    data.split(&SplitConfig { seed: 1, validation_fraction: 0.15, test_fraction: 0.15 }).unwrap()
+}
+
+#[test]
+fn scratch_bnn() {
+    let split = data();
     let base = evaluate(&ConstantPredictor::fit(&split.train, Label::Simulated), &split.test).unwrap();
     let phys = evaluate(&aeps_core::predictor::PhysicsPredictor::new(aeps_core::propulsion::LiuModel::iris_plus(0.9)), &split.test).unwrap();
-    let sphys = evaluate_stored_physics(&split.test, 0.08, 3.0).unwrap();
-    println!("{}", comparison_table(&[("bnn", m), ("mean", base), ("physics", phys), ("stored physics", sphys)]));
-    let plans = SyntheticConfig { num_trajectories: 20, min_knots: 40, max_knots: 40, seed: 5, ..Default::default() }.plans().unwrap();
-    let mut out = vec![PowerEstimate::default(); 40];
-    let n = 2000;
-    let t = Instant::now();
-    for i in 0..n { bnn.predict(&plans[i % 20], &mut out).unwrap(); }
-    println!("predict 40 knots: {:?}", t.elapsed() / n as u32);
+    let mut rows = vec![("mean".to_string(), base), ("physics".to_string(), phys)];
+    let variants: Vec<(&str, BnnTrainConfig)> = vec![
+        ("default", BnnTrainConfig::default()),
+        ("lr3e-3", BnnTrainConfig { learning_rate: 3e-3, ..Default::default() }),
+        ("kl0.1", BnnTrainConfig { kl_weight: 0.1, ..Default::default() }),
+        ("prior0.3", BnnTrainConfig { prior_std: 0.3, ..Default::default() }),
+        ("pat300", BnnTrainConfig { patience: 300, ..Default::default() }),
+    ];
+    for (name, cfg) in variants {
+        let t = Instant::now();
+        let (bnn, rep) = train_bnn_with_validation(&split.train, &split.validation, &cfg).unwrap();
+        let el = t.elapsed();
+        println!("{name}: epochs {} best {} in {:?} ({:?}/epoch); best val {:.4}", rep.epochs, rep.best_epoch, el, el / rep.epochs as u32, rep.best_validation_loss);
+        rows.push((format!("bnn {name}"), evaluate(&bnn, &split.test).unwrap()));
+    }
+    let r: Vec<(&str, EvalMetrics)> = rows.iter().map(|(n, m)| (n.as_str(), *m)).collect();
+    println!("{}", comparison_table(&r));
 }
 
 #[test]
 fn scratch_gnn() {
-    let data = SyntheticConfig { num_trajectories: 44, ..Default::default() }.generate().unwrap();
-    let split = data.split(&SplitConfig { seed: 1, validation_fraction: 0.15, test_fraction: 0.15 }).unwrap();
-    let cfg = GnnTrainConfig { max_epochs: 300, patience: 2000, ..Default::default() };
-    let t = Instant::now();
-    let (gnn, rep) = train_gnn_with_validation(&split.train, &split.validation, &cfg).unwrap();
-    let el = t.elapsed();
-    println!("GNN epochs {} best {} in {:?} = {:?}/epoch; best val {}", rep.epochs, rep.best_epoch, el, el / rep.epochs as u32, rep.best_validation_loss);
-    for e in [0, 10, 50, 100, 200, 299] { if e < rep.train_loss.len() { println!("ep {e}: train {:.4} val {:.4}", rep.train_loss[e], rep.validation_loss[e]); } }
-    let m = evaluate(&gnn, &split.test).unwrap();
-    println!("{}", comparison_table(&[("gnn", m)]));
-    let plans = SyntheticConfig { num_trajectories: 20, min_knots: 40, max_knots: 40, seed: 5, ..Default::default() }.plans().unwrap();
-    let a = gnn.network_outputs(&plans[0]).unwrap();
-    let b = gnn.network_outputs_burn(&plans[0]).unwrap();
-    let d = a.iter().zip(&b).map(|(x, y)| (x - y).abs()).fold(0.0f32, f32::max);
-    println!("gnn kernel vs burn max diff {d}");
-    let mut out = vec![PowerEstimate::default(); 40];
-    let n = 2000;
-    let t = Instant::now();
-    for i in 0..n { gnn.predict(&plans[i % 20], &mut out).unwrap(); }
-    println!("gnn predict 40 knots: {:?}", t.elapsed() / n as u32);
+    let split = data();
+    let mut rows = vec![];
+    let variants: Vec<(&str, GnnTrainConfig)> = vec![
+        ("default", GnnTrainConfig::default()),
+        ("lr2e-3", GnnTrainConfig { learning_rate: 2e-3, ..Default::default() }),
+        ("r1", GnnTrainConfig { rounds: 1, ..Default::default() }),
+        ("h16", GnnTrainConfig { hidden: 16, ..Default::default() }),
+    ];
+    for (name, cfg) in variants {
+        let t = Instant::now();
+        let (gnn, rep) = train_gnn_with_validation(&split.train, &split.validation, &cfg).unwrap();
+        let el = t.elapsed();
+        println!("{name}: epochs {} best {} in {:?} ({:?}/epoch); best val {:.4}", rep.epochs, rep.best_epoch, el, el / rep.epochs as u32, rep.best_validation_loss);
+        rows.push((format!("gnn {name}"), evaluate(&gnn, &split.test).unwrap()));
+    }
+    let r: Vec<(&str, EvalMetrics)> = rows.iter().map(|(n, m)| (n.as_str(), *m)).collect();
+    println!("{}", comparison_table(&r));
 }

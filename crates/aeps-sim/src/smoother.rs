@@ -283,13 +283,13 @@ pub struct Waypoint {
 
 /// A lower bound `direction . v[k] >= speed_mps` on knots `from_knot..=N`.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct MinSpeedAlong {
+struct MinSpeedAlong {
     /// Reference direction (normalized on building).
-    pub direction: Vec3,
+    direction: Vec3,
     /// Least speed along `direction` (m/s).
-    pub speed_mps: f64,
+    speed_mps: f64,
     /// First knot the bound applies to (1..=N).
-    pub from_knot: usize,
+    from_knot: usize,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -1180,7 +1180,9 @@ impl std::fmt::Debug for Smoother {
 }
 
 impl Smoother {
-    /// A smoother with the solver settings of `config` (checked).
+    /// A smoother with the solver settings of `config` (checked). The horizon and
+    /// the weights of a solve come from its problem, so one smoother can solve
+    /// problems of any N (a change of N rebuilds the solver).
     pub fn new(config: &SmootherConfig) -> Result<Self, SmootherError> {
         config.check()?;
         Ok(Self {
@@ -1340,9 +1342,11 @@ fn step(k0: &Knot, a1: Vec3, dt: f64, t_s: f64) -> Knot {
 /// [`SmootherProblem::max_violation`] can judge them): knot 0 is `start`, and each
 /// next acceleration is a saturated velocity feedback
 /// `a[k+1] = sat(K (v_target - v[k]), a_max)` with `K = 2 (3 - 2 sqrt 2) / dt`, the
-/// gain at which the discrete loop is critically damped (no ringing). The velocity
-/// therefore settles to `(0, 0, climb_rate_mps)` in a few intervals once within
-/// `a_max * dt` of it, after a braking phase at full acceleration.
+/// gain at which the discrete loop is critically damped (a double pole at
+/// `sqrt 2 - 1`, no ringing). After a braking phase at full acceleration the velocity
+/// therefore settles to `(0, 0, climb_rate_mps)`, the error shrinking by about 0.41
+/// per interval. The acceleration varies linearly between knots, so the bound holds
+/// between knots too.
 ///
 /// Infallible: a non-finite or non-positive `a_max_mps2` means no acceleration is
 /// available (the velocity is held), a non-finite `climb_rate_mps` is taken as 0,

@@ -25,8 +25,11 @@ use std::sync::Mutex;
 /// Most obstacles (buildings + vehicles + falling objects + other UAVs) a world may hold.
 pub const MAX_OBSTACLES: usize = 5000;
 /// How far past the edge of the community streets extend for moving obstacles (m).
-/// Vehicles and UAVs wait at, and stop at, the ends of their street this far out.
+/// Vehicles and UAVs wait at, and stop at, the ends of their street at least this far
+/// out (plus a seeded spread of up to [`PARKING_SPREAD_M`]).
 pub const MOVER_MARGIN_M: f64 = 20.0;
+/// Parked movers wait up to this much further out than [`MOVER_MARGIN_M`] (m).
+pub const PARKING_SPREAD_M: f64 = 40.0;
 /// Cell size of the static ray-casting grid (m).
 const STATIC_GRID_CELL_M: f64 = 8.0;
 
@@ -963,6 +966,10 @@ impl World {
             );
             let lateral = draw(&mut rng, -1.0, 1.0);
             let vertical = draw(&mut rng, -1.0, 1.0);
+            // Where it waits and stops, past the street ends: staggered so parked
+            // movers rarely overlap.
+            let park_start = draw(&mut rng, 0.0, PARKING_SPREAD_M);
+            let park_end = draw(&mut rng, 0.0, PARKING_SPREAD_M);
 
             let node = if cross {
                 schedule
@@ -997,10 +1004,11 @@ impl World {
             let anchor = [point[0] + offset * right[0], point[1] + offset * right[1], z];
             let axis = if dir[0] != 0.0 { 0 } else { 1 };
             let (m, sign) = (anchor[axis], dir[axis]);
+            let (lo, hi) = (schedule.lim + park_start, schedule.lim + park_end);
             let (u_min, u_max) = if sign > 0.0 {
-                (-schedule.lim - m, schedule.lim - m)
+                (-lo - m, hi - m)
             } else {
-                (m - schedule.lim, m + schedule.lim)
+                (m - lo, m + hi)
             };
             let path = MoverPath {
                 anchor,

@@ -1,8 +1,10 @@
 //! Each constraint of the smoother acts and holds: an active acceleration cone
 //! (scalar, per knot or about the thrust centre) changes the solution and bounds it,
 //! the minimum speed along a direction binds, contradictory half-spaces give
-//! `Infeasible` (not a panic), a tiny iteration budget gives `MaxIterations`, and
-//! NaN or out-of-range input is an `Err` from the builder.
+//! `Infeasible` (not a panic), a tiny iteration budget gives `MaxIterations`, NaN or
+//! out-of-range input is an `Err` from the builder, solver reuse survives structure
+//! changes, the fallback manoeuvre obeys the same model and bound, and a smoother
+//! can move to another thread.
 
 use aeps_core::Vec3;
 use aeps_core::predictor::Knot;
@@ -328,4 +330,11 @@ fn fallback_respects_the_acceleration_bound_of_a_problem() {
         last.position.z > s.position.z,
         "it must end higher than it started"
     );
+}
+
+#[test]
+fn smoother_is_send() {
+    fn assert_send<T: Send>() {}
+    assert_send::<Smoother>();
+    assert_send::<SmootherProblem>();
 }

@@ -1,0 +1,159 @@
+//! `aeps-cli schema`: a JSON Schema (draft 2020-12) of the scenario TOML format, for
+//! editor completion and checking (e.g. Even Better TOML / taplo: put
+//! `#:schema ./scenario.schema.json` on the first line of a scenario).
+//!
+//! The schema is generated, not written by hand, so it cannot drift from the parser:
+//! the minimal scenario `name = "x"` is parsed and validated by aeps-sim, its
+//! serialized defaults are walked, and every table becomes an object with
+//! `additionalProperties: false` (the parser's `deny_unknown_fields`) whose properties
+//! are typed from their default values (`number`, `integer`, `boolean`, `string`,
+//! `array`) and carry that default. Tagged enums ([`TAGGED_ENUMS`]) become a `oneOf`
+//! of their variants, each with its tag as a `const`.
+
+use aeps_core::propulsion::{LiuConfig, PowerModelConfig, ZengConfig};
+use aeps_sim::scenario::parse_scenario;
+use anyhow::{Context, Result, bail};
+use serde_json::{Map, Value, json};
+
+/// The JSON Schema dialect written.
+pub const DIALECT: &str = "https://json-schema.org/draft/2020-12/schema";
+
+/// Tables of the scenario that are internally tagged enums: `(dotted path, tag field,
+/// the default of every variant)`.
+pub const TAGGED_ENUMS: [(&str, &str, fn() -> Vec<PowerModelConfig>); 1] =
+    [("airframe.power_model", "kind", || vec![PowerModelConfig::Liu(LiuConfig::default()), PowerModelConfig::Zeng(ZengConfig::default())])];
+
+/// Top-level fields without a default (the parser requires them).
+const REQUIRED: [&str; 1] = ["name"];
+
+/// The schema of one default value at `path`.
+fn of_value(path: &str, v: &Value) -> Result<Value> {
+    if let Some((_, tag, variants)) = TAGGED_ENUMS.iter().find(|(p, _, _)| *p == path) {
+        return tagged(path, tag, &variants(), v);
+    }
+    Ok(match v {
+        Value::Object(m) => object(path, m, &[])?,
+        Value::Bool(_) => json!({ "type": "boolean", "default": v }),
+        Value::Number(n) if n.is_f64() => json!({ "type": "number", "default": v }),
+        Value::Number(_) => json!({ "type": "integer", "default": v }),
+        Value::String(_) => json!({ "type": "string", "default": v }),
+        Value::Array(items) => {
+            let mut s = json!({ "type": "array", "default": v });
+            if let Some(first) = items.first() {
+                let item = of_value(&format!("{path}[]"), first)?;
+                let mut item = item.as_object().cloned().unwrap_or_default();
+                item.remove("default");
+                s["items"] = Value::Object(item);
+            }
+            s
+        }
+        // An optional field that defaults to none: any value.
+        Value::Null => json!({}),
+    })
+}
+
+/// An object schema from a default table; `skip_default` names fields that get no
+/// `default` (required ones, and a tagged enum's tag).
+fn object(path: &str, m: &Map<String, Value>, skip_default: &[&str]) -> Result<Value> {
+    let mut props = Map::new();
+    for (k, v) in m {
+        let sub = if path.is_empty() { k.clone() } else { format!("{path}.{k}") };
+        let mut s = of_value(&sub, v)?;
+        if skip_default.contains(&k.as_str())
+            && let Some(o) = s.as_object_mut()
+        {
+            o.remove("default");
+        }
+        props.insert(k.clone(), s);
+    }
+    let mut o = json!({ "type": "object", "additionalProperties": false, "properties": props });
+    if !path.is_empty() {
+        o["default"] = Value::Object(m.clone());
+    }
+    Ok(o)
+}
+
+/// `oneOf` the variants of an internally tagged enum, each an object whose tag is a
+/// `const` (required) and whose other fields default as the variant's defaults do.
+fn tagged(path: &str, tag: &str, variants: &[PowerModelConfig], default: &Value) -> Result<Value> {
+    let mut one_of = Vec::new();
+    let mut kinds = Vec::new();
+    for var in variants {
+        let v = serde_json::to_value(var).with_context(|| format!("serializing a variant of {path}"))?;
+        let Some(m) = v.as_object() else { bail!("{path}: a variant does not serialize as a table") };
+        let Some(kind) = m.get(tag).and_then(Value::as_str) else { bail!("{path}: a variant has no string `{tag}`") };
+        kinds.push(kind.to_string());
+        let mut s = object(path, m, &[tag])?;
+        s["properties"][tag] = json!({ "const": kind });
+        s["required"] = json!([tag]);
+        s["title"] = json!(kind);
+        one_of.push(s);
+    }
+    let default_kind = default.get(tag).and_then(Value::as_str).unwrap_or_default();
+    if !kinds.iter().any(|k| k == default_kind) {
+        bail!("{path}: the default `{tag}` {default_kind:?} is none of the listed variants {kinds:?}");
+    }
+    Ok(json!({
+        "type": "object",
+        "description": format!("Tagged by `{tag}`: one of {}.", kinds.iter().map(|k| format!("\"{k}\"")).collect::<Vec<_>>().join(", ")),
+        "default": default,
+        "oneOf": one_of,
+    }))
+}
+
+/// The scenario schema as a JSON value.
+pub fn scenario_schema() -> Result<Value> {
+    let sc = parse_scenario("name = \"x\"\n", "<minimal scenario>").context("the minimal scenario")?;
+    let defaults = serde_json::to_value(&sc.file).context("serializing the default scenario")?;
+    let Some(m) = defaults.as_object() else { bail!("the scenario does not serialize as a table") };
+    for r in REQUIRED {
+        if !m.contains_key(r) {
+            bail!("required field {r} is not a field of the scenario");
+        }
+    }
+    let mut s = object("", m, &REQUIRED)?;
+    let top = s.as_object_mut().context("object schema")?;
+    let mut out = Map::new();
+    out.insert("$schema".into(), json!(DIALECT));
+    out.insert("title".into(), json!("AEPS scenario"));
+    out.insert(
+        "description".into(),
+        json!(format!(
+            "Scenario file of the AEPS simulator (TOML), generated by aeps-cli {} from the parser's defaults. Every field but `name` is optional and defaults as shown.",
+            env!("CARGO_PKG_VERSION")
+        )),
+    );
+    out.append(top);
+    out.insert("required".into(), json!(REQUIRED));
+    Ok(Value::Object(out))
+}
+
+/// The schema as pretty JSON text ending in a newline, as `aeps-cli schema` prints it.
+pub fn schema_text() -> Result<String> {
+    let mut t = serde_json::to_string_pretty(&scenario_schema()?)?;
+    t.push('\n');
+    Ok(t)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn power_model_is_one_of_liu_and_zeng() {
+        let s = scenario_schema().unwrap();
+        let pm = &s["properties"]["airframe"]["properties"]["power_model"];
+        let kinds: Vec<&str> = pm["oneOf"].as_array().unwrap().iter().map(|v| v["properties"]["kind"]["const"].as_str().unwrap()).collect();
+        assert_eq!(kinds, ["liu", "zeng"]);
+        assert_eq!(pm["default"]["kind"], "liu");
+    }
+
+    #[test]
+    fn name_is_required_without_default() {
+        let s = scenario_schema().unwrap();
+        assert_eq!(s["required"], json!(["name"]));
+        assert!(s["properties"]["name"].get("default").is_none());
+        assert_eq!(s["properties"]["master_seed"]["type"], "integer");
+        assert_eq!(s["properties"]["route"]["properties"]["length_m"]["type"], "number");
+    }
+}
