@@ -82,6 +82,28 @@ enum Command {
         /// Scenario file (TOML).
         scenario: PathBuf,
     },
+    /// Plot a run folder (power by source and SOC over time, predictor error, metric
+    /// distributions) as PNG and SVG files and one self-contained report.html in RUN_DIR/report/.
+    Report {
+        /// Run folder (written by `run` or `merge`).
+        run_dir: PathBuf,
+        /// Missions to plot over time, comma-separated, e.g. trial-00000-aeps,trial-00001-normal (default: the lowest trial of each case).
+        #[arg(long, value_delimiter = ',')]
+        missions: Vec<String>,
+    },
+    /// Merge the folders of `run --shard K/N` into one folder, as an unsharded run writes it.
+    Merge {
+        /// Output folder.
+        out_dir: PathBuf,
+        /// Shard folders, all N of them, in any order.
+        #[arg(required = true)]
+        shard_dirs: Vec<PathBuf>,
+        /// Write into a non-empty output folder.
+        #[arg(long)]
+        force: bool,
+    },
+    /// Print a JSON Schema (draft 2020-12) of the scenario format, for editor completion.
+    Schema,
 }
 
 fn parse_shard(s: &str) -> Result<(u64, u64), String> {
@@ -184,5 +206,44 @@ fn main() -> ExitCode {
                 }
             }
         }
+        Command::Report { run_dir, missions } => match aeps_cli::report::report(&aeps_cli::report::ReportOptions { run_dir, missions }) {
+            Ok(r) => {
+                for n in &r.notes {
+                    println!("note: {n}");
+                }
+                for f in &r.files {
+                    println!("{}", r.dir.join(f).display());
+                }
+                ExitCode::SUCCESS
+            }
+            Err(e) => {
+                eprintln!("error: {e:#}");
+                ExitCode::from(2)
+            }
+        },
+        Command::Merge { out_dir, shard_dirs, force } => {
+            let opts = aeps_cli::merge::MergeOptions { out: out_dir, shards: shard_dirs, force };
+            match aeps_cli::merge::merge(&opts) {
+                Ok(m) => {
+                    print!("{}", table(&m.summary));
+                    println!("\nmerged {} shards into {} ({} MCAP logs linked, {} copied)", opts.shards.len(), opts.out.display(), m.mcap_linked, m.mcap_copied);
+                    ExitCode::SUCCESS
+                }
+                Err(e) => {
+                    eprintln!("error: {e:#}");
+                    ExitCode::from(2)
+                }
+            }
+        }
+        Command::Schema => match aeps_cli::schema::schema_text() {
+            Ok(t) => {
+                print!("{t}");
+                ExitCode::SUCCESS
+            }
+            Err(e) => {
+                eprintln!("error: {e:#}");
+                ExitCode::from(2)
+            }
+        },
     }
 }

@@ -10,17 +10,18 @@
 //! | [`TOPIC_SCENE`] `/scene` | `foxglove.SceneUpdate` (protobuf) | the UAV and the dynamic obstacles, each frame, coloured by class |
 //! | [`TOPIC_PLAN`] `/plan` | `foxglove.SceneUpdate` (protobuf) | the current plan as a line strip, per plan |
 //! | [`TOPIC_TF`] `/tf` | `foxglove.FrameTransform` (protobuf) | `world` -> `uav`, each frame |
-//! | [`TOPIC_LIDAR`] `/lidar` | `foxglove.PointCloud` (protobuf) | returns in frame `world`, float32 `x y z` |
+//! | [`TOPIC_LIDAR`] `/lidar` | `foxglove.PointCloud` (protobuf) | returns in frame `world`: float32 `x y z` relative to the cloud's pose, the sensor position |
 //! | [`TOPIC_EVENTS`] `/events` | `foxglove.Log` (protobuf) | events, level from [`EventLevel`] |
 //! | [`TOPIC_POWER`] `/power` | `aeps.Power` (jsonschema, json) | per-source power and SOC, plottable |
 //! | [`TOPIC_UAV_STATE`] `/uav_state` | `aeps.UavState` (jsonschema, json) | speed, thrust, binding limit, wind |
 //!
-//! Buildings have their own topic because the Foxglove app, after a seek, replays only
-//! the latest message of each topic: on `/scene` they would vanish at the first frame.
+//! Buildings have a topic of their own: a player that, after a seek, restores only the
+//! latest message of each topic would otherwise lose them at the first frame.
 //!
 //! **Determinism.** Log time and publish time are the simulation time in nanoseconds,
 //! never the wall clock; channels are registered in a fixed order; zstd runs
-//! single-threaded. So the same mission gives a byte-identical file on any machine.
+//! single-threaded; nothing of the host or the path is written. So the same mission,
+//! with the same build, gives a byte-identical file on any machine.
 //!
 //! **Atomicity.** The file is written as `.NAME.partial` in the folder of the final
 //! path and renamed to `NAME` by [`McapLogger::finish`], after it is complete and synced:
@@ -130,6 +131,11 @@ pub const UAV_STATE_FIELDS: [(&str, &str); 12] = [
 const NS_PER_S: u64 = 1_000_000_000;
 /// Latest time a foxglove `Timestamp` (u32 seconds) can hold (s).
 const MAX_TIME_S: f64 = u32::MAX as f64;
+
+/// Lidar points are logged on a grid of this step (m), 1/1024 m: far below the
+/// lidar's centimetre noise, and it leaves the low mantissa bits of the float32
+/// coordinates zero so that zstd can compress them.
+pub const LIDAR_QUANTUM_M: f64 = 1.0 / 1024.0;
 
 /// Colour of the ego UAV.
 const UAV_COLOR: [f64; 4] = [0.1, 0.85, 0.3, 1.0];
@@ -374,7 +380,7 @@ impl Topic {
 /// # Ok(()) }
 /// ```
 pub struct McapLogger {
-    /// `None` once finished or failed.
+    /// `None` once finished.
     writer: Option<mcap::Writer<BufWriter<File>>>,
     partial_path: PathBuf,
     final_path: PathBuf,
@@ -743,12 +749,24 @@ impl McapLogger {
         self.write_json(Topic::UavState, t_ns, &state)
     }
 
-    fn lidar(&mut self, t_s: f64, points_world: &[[f64; 3]]) -> Result<(), McapLogError> {
+    fn lidar(
+        &mut self,
+        t_s: f64,
+        sensor: [f64; 3],
+        points_world: &[[f64; 3]],
+    ) -> Result<(), McapLogError> {
         let t_ns = self.time_ns(t_s)?;
+        if !sensor.iter().all(|c| c.is_finite()) {
+            return Err(McapLogError::Encode {
+                topic: TOPIC_LIDAR,
+                reason: format!("sensor position {sensor:?} is not finite"),
+            });
+        }
         let mut data = Vec::with_capacity(points_world.len() * 12);
         for p in points_world {
-            for c in p {
-                data.extend_from_slice(&(*c as f32).to_le_bytes());
+            for (c, o) in p.iter().zip(sensor) {
+                let q = ((c - o) / LIDAR_QUANTUM_M).round() * LIDAR_QUANTUM_M;
+                data.extend_from_slice(&(q as f32).to_le_bytes());
             }
         }
         let field = |name: &str, offset: u32| PackedElementField {
@@ -759,7 +777,7 @@ impl McapLogger {
         let cloud = PointCloud {
             timestamp: Some(timestamp(t_ns)),
             frame_id: WORLD_FRAME.into(),
-            pose: Some(pose([0.0; 3], [0.0, 0.0, 0.0, 1.0])),
+            pose: Some(pose(sensor, [0.0, 0.0, 0.0, 1.0])),
             point_stride: 12,
             fields: vec![field("x", 0), field("y", 4), field("z", 8)],
             data: data.into(),
@@ -848,8 +866,8 @@ impl TelemetryObserver for McapLogger {
         self.guarded(|s| s.frame(frame));
     }
 
-    fn on_lidar(&mut self, t_s: f64, _sensor_position: [f64; 3], points_world: &[[f64; 3]]) {
-        self.guarded(|s| s.lidar(t_s, points_world));
+    fn on_lidar(&mut self, t_s: f64, sensor_position: [f64; 3], points_world: &[[f64; 3]]) {
+        self.guarded(|s| s.lidar(t_s, sensor_position, points_world));
     }
 
     fn on_plan(&mut self, t_s: f64, knots: &[Knot], mode: &str) {
@@ -1108,6 +1126,7 @@ pub fn verify_mcap(path: impl AsRef<Path>) -> Result<McapSummary, McapLogError> 
     let mut reader = LinearReader::new_with_options(
         LinearReaderOptions::default()
             .with_validate_chunk_crcs(true)
+            .with_prevalidate_chunk_crcs(true)
             .with_validate_data_section_crc(true)
             .with_validate_summary_section_crc(true)
             .with_check_finishes_after_end_magic(true),

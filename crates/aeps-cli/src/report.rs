@@ -227,6 +227,13 @@ fn case_color(c: Case) -> RGBColor {
 
 type DrawResult = std::result::Result<(), String>;
 
+/// A tick label: at most three decimals, trailing zeros dropped, never `-0`.
+fn tick(v: &f64) -> String {
+    let t = format!("{v:.3}");
+    let t = if t.contains('.') { t.trim_end_matches('0').trim_end_matches('.').to_string() } else { t };
+    if t == "-0" { "0".into() } else { t }
+}
+
 fn err<E: std::fmt::Display>(e: E) -> String {
     e.to_string()
 }
@@ -277,6 +284,9 @@ fn finite_runs(t: &[f64], y: &[f64]) -> Vec<Vec<(f64, f64)>> {
 
 type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>>;
 
+/// Draw `(t, y)` as lines, broken where a value is not finite. Keep `width` at 1 for
+/// dense series: plotters joins wider polylines with unbounded miters, which spike
+/// far out of the plot at sharp turns in the bitmap backend.
 fn draw_lines<'a, DB: DrawingBackend + 'a>(
     chart: &mut Chart<'a, DB>,
     t: &[f64],
@@ -335,13 +345,15 @@ impl Figure for PowerFigure<'_> {
             .y_label_area_size(70)
             .build_cartesian_2d(0.0..t_end, y.0..y.1)
             .map_err(err)?;
-        c.configure_mesh().y_desc("power at the bus (W)").label_style((FAMILY, 14)).axis_desc_style((FAMILY, 16)).light_line_style(WHITE.mix(0.0)).bold_line_style(C_GRID.mix(0.2)).draw().map_err(err)?;
+        c.configure_mesh().y_desc("power at the bus (W)").label_style((FAMILY, 14))
+            .x_label_formatter(&tick)
+            .y_label_formatter(&tick).axis_desc_style((FAMILY, 16)).light_line_style(WHITE.mix(0.0)).bold_line_style(C_GRID.mix(0.2)).draw().map_err(err)?;
         c.draw_series(LineSeries::new([(0.0, 0.0), (t_end, 0.0)], C_GRID.stroke_width(1))).map_err(err)?;
-        draw_lines(&mut c, &s.t_s, &s.load_w, C_LOAD, 2, "load")?;
-        draw_lines(&mut c, &s.t_s, &s.fuel_cell_w, C_FUEL_CELL, 2, "fuel cell")?;
-        draw_lines(&mut c, &s.t_s, &s.battery_w, C_BATTERY, 2, "battery (< 0 charging)")?;
-        draw_lines(&mut c, &s.t_s, &s.capacitor_w, C_CAPACITOR, 2, "capacitor (< 0 charging)")?;
-        draw_lines(&mut c, &s.t_s, &s.unmet_w, C_UNMET, 2, "unmet load")?;
+        draw_lines(&mut c, &s.t_s, &s.load_w, C_LOAD, 1, "load")?;
+        draw_lines(&mut c, &s.t_s, &s.fuel_cell_w, C_FUEL_CELL, 1, "fuel cell")?;
+        draw_lines(&mut c, &s.t_s, &s.battery_w, C_BATTERY, 1, "battery (< 0 charging)")?;
+        draw_lines(&mut c, &s.t_s, &s.capacitor_w, C_CAPACITOR, 1, "capacitor (< 0 charging)")?;
+        draw_lines(&mut c, &s.t_s, &s.unmet_w, C_UNMET, 1, "unmet load")?;
         legend(&mut c)?;
         let mut c = ChartBuilder::on(&bottom)
             .margin(12)
@@ -353,13 +365,15 @@ impl Figure for PowerFigure<'_> {
             .x_desc("simulation time (s)")
             .y_desc("state of charge")
             .label_style((FAMILY, 14))
+            .x_label_formatter(&tick)
+            .y_label_formatter(&tick)
             .axis_desc_style((FAMILY, 16))
             .light_line_style(WHITE.mix(0.0))
             .bold_line_style(C_GRID.mix(0.2))
             .draw()
             .map_err(err)?;
-        draw_lines(&mut c, &s.t_s, &s.capacitor_soc, C_CAPACITOR, 2, "capacitor SOC")?;
-        draw_lines(&mut c, &s.t_s, &s.battery_soc, C_BATTERY, 2, "battery SOC")?;
+        draw_lines(&mut c, &s.t_s, &s.capacitor_soc, C_CAPACITOR, 1, "capacitor SOC")?;
+        draw_lines(&mut c, &s.t_s, &s.battery_soc, C_BATTERY, 1, "battery SOC")?;
         legend(&mut c)
     }
 }
@@ -393,15 +407,17 @@ impl Figure for PredictorFigure<'_> {
         let (top, bottom) = root.split_vertically(480);
         let y = span([&s.load_w[..], &s.predicted_w], (0.0, 1.0));
         let mut c = ChartBuilder::on(&top)
-            .caption(format!("Predicted vs flown power: {}; MAE {m:.2} W over {n} samples", describe(self.result)), (FAMILY, 20))
+            .caption(format!("Predicted vs flown: {}; MAE {m:.2} W ({n} logged samples; {:.2} W every step)", describe(self.result), self.result.predictor_mae_w), (FAMILY, 18))
             .margin(12)
             .x_label_area_size(30)
             .y_label_area_size(70)
             .build_cartesian_2d(0.0..t_end, y.0..y.1)
             .map_err(err)?;
-        c.configure_mesh().y_desc("power (W)").label_style((FAMILY, 14)).axis_desc_style((FAMILY, 16)).light_line_style(WHITE.mix(0.0)).bold_line_style(C_GRID.mix(0.2)).draw().map_err(err)?;
-        draw_lines(&mut c, &s.t_s, &s.load_w, C_LOAD, 2, "flown (load_w)")?;
-        draw_lines(&mut c, &s.t_s, &s.predicted_w, C_PREDICTED, 2, "predicted (predicted_w)")?;
+        c.configure_mesh().y_desc("power (W)").label_style((FAMILY, 14))
+            .x_label_formatter(&tick)
+            .y_label_formatter(&tick).axis_desc_style((FAMILY, 16)).light_line_style(WHITE.mix(0.0)).bold_line_style(C_GRID.mix(0.2)).draw().map_err(err)?;
+        draw_lines(&mut c, &s.t_s, &s.load_w, C_LOAD, 1, "flown (load_w)")?;
+        draw_lines(&mut c, &s.t_s, &s.predicted_w, C_PREDICTED, 1, "predicted (predicted_w)")?;
         legend(&mut c)?;
         let e = span([&error[..]], (-1.0, 1.0));
         let mut c = ChartBuilder::on(&bottom)
@@ -414,6 +430,8 @@ impl Figure for PredictorFigure<'_> {
             .x_desc("simulation time (s)")
             .y_desc("predicted - flown (W)")
             .label_style((FAMILY, 14))
+            .x_label_formatter(&tick)
+            .y_label_formatter(&tick)
             .axis_desc_style((FAMILY, 16))
             .light_line_style(WHITE.mix(0.0))
             .bold_line_style(C_GRID.mix(0.2))
@@ -451,6 +469,8 @@ impl Figure for ScatterFigure {
             .x_desc("flown power, load_w (W)")
             .y_desc("predicted power, predicted_w (W)")
             .label_style((FAMILY, 14))
+            .x_label_formatter(&tick)
+            .y_label_formatter(&tick)
             .axis_desc_style((FAMILY, 16))
             .light_line_style(WHITE.mix(0.0))
             .bold_line_style(C_GRID.mix(0.2))
@@ -505,6 +525,7 @@ impl Figure for DistFigure {
             .x_labels(n + 1)
             .x_label_formatter(&|x| if (x - x.round()).abs() < 1e-6 && *x >= -1e-6 { names.get(x.round() as usize).cloned().unwrap_or_default() } else { String::new() })
             .label_style((FAMILY, 15))
+            .y_label_formatter(&tick)
             .axis_desc_style((FAMILY, 16))
             .disable_x_mesh()
             .light_line_style(WHITE.mix(0.0))

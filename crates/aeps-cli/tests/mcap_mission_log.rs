@@ -371,6 +371,38 @@ fn round_trip_reads_back_every_message_with_crcs_checked() {
 }
 
 #[test]
+fn lidar_points_come_back_in_the_world_frame() {
+    let path = test_dir("lidar").join("m.mcap");
+    let sensor = [123.456, -78.9, 10.25];
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let points = scan(sensor, (16, 180), &mut rng);
+    let mut logger = McapLogger::create(&path).unwrap();
+    logger.on_lidar(1.5, sensor, &points);
+    let stats = logger.finish().unwrap();
+    assert_eq!(stats.messages_per_topic[TOPIC_LIDAR], 1);
+    let bytes = fs::read(&path).unwrap();
+    let m = mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(Result::unwrap)
+        .find(|m| m.channel.topic == TOPIC_LIDAR)
+        .unwrap();
+    assert_eq!(m.log_time, 1_500_000_000);
+    let cloud = PointCloud::decode(&m.data[..]).unwrap();
+    let origin = cloud.pose.unwrap().position.unwrap();
+    let origin = [origin.x, origin.y, origin.z];
+    assert_eq!(cloud.data.len(), points.len() * 12);
+    for (chunk, p) in cloud.data.chunks_exact(12).zip(&points) {
+        for axis in 0..3 {
+            let b = &chunk[4 * axis..4 * axis + 4];
+            let rel = f32::from_le_bytes([b[0], b[1], b[2], b[3]]);
+            let world = origin[axis] + f64::from(rel);
+            // Half the 1/1024 m grid, plus float32 rounding of a < 64 m offset.
+            assert!((world - p[axis]).abs() < 0.6e-3, "{world} vs {}", p[axis]);
+        }
+    }
+}
+
+#[test]
 fn the_same_mission_gives_the_same_bytes() {
     let a = test_dir("determinism_a").join("m.mcap");
     let b = test_dir("determinism_b").join("other_name.mcap");
@@ -463,12 +495,42 @@ fn corrupted_or_truncated_files_are_rejected() {
     );
     let good = fs::read(&path).unwrap();
 
-    // A flipped byte in the data section (inside a compressed chunk).
+    // A flipped byte in the data section (inside a compressed chunk): rejected, by the
+    // chunk CRC or by the decompressor, before any of the chunk's messages is read.
     let mut bad = good.clone();
     bad[good.len() / 3] ^= 0x40;
     let p = dir.join("flipped_data.mcap");
     fs::write(&p, &bad).unwrap();
-    assert!(verify_mcap(&p).is_err());
+    assert!(matches!(verify_mcap(&p), Err(McapLogError::Read { .. })));
+
+    // The chunk CRC itself altered: the chunk CRC is checked.
+    let crc = mcap::read::LinearReader::new(&good)
+        .unwrap()
+        .find_map(|r| match r.unwrap() {
+            mcap::records::Record::Chunk { header, .. } => Some(header.uncompressed_crc),
+            _ => None,
+        })
+        .unwrap();
+    assert_ne!(crc, 0, "chunk CRCs are written");
+    let at = good
+        .windows(4)
+        .position(|w| w == crc.to_le_bytes())
+        .unwrap();
+    let mut bad = good.clone();
+    bad[at] ^= 0x01;
+    let p = dir.join("flipped_chunk_crc.mcap");
+    fs::write(&p, &bad).unwrap();
+    let err = verify_mcap(&p).unwrap_err();
+    assert!(
+        matches!(
+            err,
+            McapLogError::Read {
+                source: mcap::McapError::BadChunkCrc { .. },
+                ..
+            }
+        ),
+        "{err}"
+    );
 
     // A flipped byte in the summary section (the statistics or indexes).
     let mut bad = good.clone();
@@ -476,12 +538,22 @@ fn corrupted_or_truncated_files_are_rejected() {
     bad[summary_start] ^= 0x01;
     let p = dir.join("flipped_summary.mcap");
     fs::write(&p, &bad).unwrap();
-    assert!(verify_mcap(&p).is_err());
+    let err = verify_mcap(&p).unwrap_err();
+    assert!(
+        matches!(
+            err,
+            McapLogError::Read {
+                source: mcap::McapError::BadSummaryCrc { .. },
+                ..
+            }
+        ),
+        "{err}"
+    );
 
     // Truncated.
     let p = dir.join("truncated.mcap");
     fs::write(&p, &good[..good.len() / 2]).unwrap();
-    assert!(verify_mcap(&p).is_err());
+    assert!(matches!(verify_mcap(&p), Err(McapLogError::Read { .. })));
 }
 
 #[test]
@@ -513,25 +585,4 @@ fn a_realistic_simulated_minute_stays_under_five_megabytes() {
         mb < 5.0,
         "{mb:.3} MB per simulated minute exceeds the 5 MB budget"
     );
-}
-
-#[test]
-fn scratch_breakdown() {
-    let base = Spec { frames: 20 * 60, dynamic: 20, lidar_every: 10, lidar_rays: (16, 180), plan_every: 20, event_every: 97, seed: 11 };
-    for (name, spec) in [
-        ("full", base),
-        ("no_lidar", Spec { lidar_every: 100000, ..base }),
-        ("no_dyn", Spec { dynamic: 0, ..base }),
-        ("no_lidar_no_dyn", Spec { dynamic: 0, lidar_every: 100000, ..base }),
-    ] {
-        let path = test_dir("scratch").join(format!("{name}.mcap"));
-        let stats = write(&path, &spec);
-        let bytes = fs::read(&path).unwrap();
-        let mut raw: BTreeMap<String, usize> = BTreeMap::new();
-        for m in mcap::MessageStream::new(&bytes).unwrap() {
-            let m = m.unwrap();
-            *raw.entry(m.channel.topic.clone()).or_default() += m.data.len();
-        }
-        println!("{name}: {} bytes; raw {:?}", stats.bytes, raw);
-    }
 }

@@ -29,6 +29,7 @@ use aeps_core::predictor::{
 use burn::Tensor;
 use burn::config::Config;
 use burn::module::{Module, Param};
+use burn::grad_clipping::GradientClippingConfig;
 use burn::optim::{AdamConfig, GradientsParams};
 use burn::tensor::Device;
 use burn::tensor::activation::softplus;
@@ -62,6 +63,9 @@ pub struct BnnTrainConfig {
     pub label: Label,
     /// Adam learning rate. Default 0.01.
     pub learning_rate: f64,
+    /// Largest L2 norm of each parameter tensor's gradient (clipped above it);
+    /// 0 turns clipping off. Default 1.
+    pub grad_clip_norm: f64,
     /// Samples per batch. Default 1100 (the paper's batch size).
     pub batch_size: usize,
     /// Most epochs. Default 2000.
@@ -89,6 +93,7 @@ impl Default for BnnTrainConfig {
             hidden: vec![32, 32],
             label: Label::Simulated,
             learning_rate: 0.01,
+            grad_clip_norm: 1.0,
             batch_size: 1100,
             max_epochs: 2000,
             patience: 100,
@@ -126,6 +131,13 @@ impl BnnTrainConfig {
         if !(self.kl_weight.is_finite() && self.kl_weight >= 0.0) {
             return Err(NnError::config("kl_weight", "a finite number >= 0", self.kl_weight));
         }
+        if !(self.grad_clip_norm.is_finite() && self.grad_clip_norm >= 0.0) {
+            return Err(NnError::config(
+                "grad_clip_norm",
+                "a finite number >= 0",
+                self.grad_clip_norm,
+            ));
+        }
         if self.batch_size == 0 {
             return Err(NnError::config("batch_size", ">= 1", 0));
         }
@@ -148,6 +160,7 @@ impl BnnTrainConfig {
     fn burn_config(&self) -> BnnConfig {
         BnnConfig::new(NUM_FEATURES, self.hidden.clone(), self.seed)
             .with_learning_rate(self.learning_rate)
+            .with_grad_clip_norm(self.grad_clip_norm)
             .with_batch_size(self.batch_size)
             .with_max_epochs(self.max_epochs)
             .with_patience(self.patience)
@@ -169,6 +182,9 @@ pub(crate) struct BnnConfig {
     /// Adam learning rate.
     #[config(default = 0.01)]
     pub learning_rate: f64,
+    /// Gradient clipping norm (0: off).
+    #[config(default = 1.0)]
+    pub grad_clip_norm: f64,
     /// Batch size.
     #[config(default = 1100)]
     pub batch_size: usize,
@@ -324,7 +340,12 @@ fn run_training(
     let y_all = tensor2(ys.clone(), n, 1, &device);
 
     let mut model = bc.init(&device);
-    let mut optim = AdamConfig::new().with_epsilon(1e-8).init();
+    let mut optim = AdamConfig::new()
+        .with_epsilon(1e-8)
+        .with_grad_clipping((bc.grad_clip_norm > 0.0).then(|| {
+            GradientClippingConfig::Norm(bc.grad_clip_norm as f32)
+        }))
+        .init();
     let mut batch_rng = rng_for(bc.seed, Stream::Batches);
     let mut noise_rng = rng_for(bc.seed, Stream::WeightNoise);
     let mut order: Vec<usize> = (0..n).collect();

@@ -33,6 +33,7 @@ use aeps_core::sample::PowerSample;
 use burn::Tensor;
 use burn::config::Config;
 use burn::module::{Module, Param};
+use burn::grad_clipping::GradientClippingConfig;
 use burn::optim::{AdamConfig, GradientsParams};
 use burn::tensor::Device;
 use burn::tensor::activation::relu;
@@ -67,6 +68,9 @@ pub struct GnnTrainConfig {
     pub label: Label,
     /// Adam learning rate. Default 0.005.
     pub learning_rate: f64,
+    /// Largest L2 norm of the gradient (clipped above it); 0 turns clipping off.
+    /// Default 1.
+    pub grad_clip_norm: f64,
     /// Knots per batch (whole trajectories are packed up to it). Default 1100.
     pub batch_size: usize,
     /// Most epochs. Default 2000.
@@ -86,6 +90,7 @@ impl Default for GnnTrainConfig {
             rounds: 3,
             label: Label::Simulated,
             learning_rate: 0.005,
+            grad_clip_norm: 1.0,
             batch_size: 1100,
             max_epochs: 2000,
             patience: 100,
@@ -111,6 +116,13 @@ impl GnnTrainConfig {
                 self.learning_rate,
             ));
         }
+        if !(self.grad_clip_norm.is_finite() && self.grad_clip_norm >= 0.0) {
+            return Err(NnError::config(
+                "grad_clip_norm",
+                "a finite number >= 0",
+                self.grad_clip_norm,
+            ));
+        }
         if self.batch_size == 0 {
             return Err(NnError::config("batch_size", ">= 1", 0));
         }
@@ -130,6 +142,7 @@ impl GnnTrainConfig {
     fn burn_config(&self) -> GnnConfig {
         GnnConfig::new(GNN_INPUTS, self.hidden, self.rounds, self.seed)
             .with_learning_rate(self.learning_rate)
+            .with_grad_clip_norm(self.grad_clip_norm)
             .with_batch_size(self.batch_size)
             .with_max_epochs(self.max_epochs)
             .with_patience(self.patience)
@@ -150,6 +163,9 @@ pub(crate) struct GnnConfig {
     /// Adam learning rate.
     #[config(default = 0.005)]
     pub learning_rate: f64,
+    /// Gradient clipping norm (0: off).
+    #[config(default = 1.0)]
+    pub grad_clip_norm: f64,
     /// Knots per batch.
     #[config(default = 1100)]
     pub batch_size: usize,
@@ -174,14 +190,21 @@ impl GnnLayout {
     pub(crate) fn new(n_inputs: usize, hidden: usize, rounds: usize) -> Self {
         let mut p = ParamLayout::default();
         p.push("encoder", n_inputs, hidden, true);
+        // Layers summed into one pre-activation share the He fan-in.
         for r in 0..rounds {
             p.push(&format!("round{r}.self"), hidden, hidden, true);
+            p.with_init_fan_in(3 * hidden);
             p.push(&format!("round{r}.prev"), hidden, hidden, false);
+            p.with_init_fan_in(3 * hidden);
             p.push(&format!("round{r}.next"), hidden, hidden, false);
+            p.with_init_fan_in(3 * hidden);
         }
         p.push("readout.node", hidden, hidden, true);
+        p.with_init_fan_in(2 * hidden);
         p.push("readout.graph", hidden, hidden, false);
+        p.with_init_fan_in(2 * hidden);
         p.push("output", hidden, 2, true);
+        p.with_init_fan_in(0);
         GnnLayout { params: p, rounds }
     }
     fn self_layer(r: usize) -> usize {
@@ -434,7 +457,12 @@ fn run_training(
     let n_train: usize = batches.iter().map(|b| b.n).sum();
 
     let mut model = bc.init(&device);
-    let mut optim = AdamConfig::new().with_epsilon(1e-8).init();
+    let mut optim = AdamConfig::new()
+        .with_epsilon(1e-8)
+        .with_grad_clipping((bc.grad_clip_norm > 0.0).then(|| {
+            GradientClippingConfig::Norm(bc.grad_clip_norm as f32)
+        }))
+        .init();
     let mut stop = EarlyStopping::new(bc.patience);
     let mut best = Vec::new();
     let (mut train_hist, mut val_hist) = (Vec::new(), Vec::new());

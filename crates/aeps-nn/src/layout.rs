@@ -16,6 +16,9 @@ pub(crate) struct LinearSlot {
     pub(crate) n_out: usize,
     pub(crate) w_off: usize,
     pub(crate) b_off: Option<usize>,
+    /// Fan-in of the He initialization (the layer's inputs, or more when several
+    /// layers are summed into one pre-activation); 0 initializes the weights to zero.
+    pub(crate) init_fan_in: usize,
 }
 
 /// The dense layers of a model, in parameter order.
@@ -41,18 +44,30 @@ impl ParamLayout {
             n_out,
             w_off,
             b_off,
+            init_fan_in: n_in,
         });
         self.slots.len() - 1
     }
 
-    /// A chain `n_in -> hidden.. -> n_out`, layers named `layer0`, `layer1`, ...
+    /// Set the initialization fan-in of the last layer pushed (0: zero weights).
+    pub(crate) fn with_init_fan_in(&mut self, fan_in: usize) -> &mut Self {
+        if let Some(s) = self.slots.last_mut() {
+            s.init_fan_in = fan_in;
+        }
+        self
+    }
+
+    /// A chain `n_in -> hidden.. -> n_out`, layers named `layer0`, `layer1`, ...;
+    /// the output layer starts at zero (mean 0, log variance 0 in standardized units).
     pub(crate) fn mlp(n_in: usize, hidden: &[usize], n_out: usize) -> Self {
         let mut l = ParamLayout::default();
         let mut prev = n_in;
-        for (i, &h) in hidden.iter().chain(std::iter::once(&n_out)).enumerate() {
+        for (i, &h) in hidden.iter().enumerate() {
             l.push(&format!("layer{i}"), prev, h, true);
             prev = h;
         }
+        l.push(&format!("layer{}", hidden.len()), prev, n_out, true);
+        l.with_init_fan_in(0);
         l
     }
 
@@ -105,12 +120,14 @@ impl ParamLayout {
             .collect()
     }
 
-    /// He-normal weights and zero biases.
+    /// He-normal weights (`N(0, 2 / init_fan_in)`, or zero) and zero biases.
     pub(crate) fn init(&self, rng: &mut impl rand::Rng) -> Vec<f32> {
         let mut v = vec![0.0f32; self.len];
         for s in &self.slots {
             let n = s.n_in * s.n_out;
-            v[s.w_off..s.w_off + n].copy_from_slice(&he_normal(rng, s.n_in, n));
+            if s.init_fan_in > 0 {
+                v[s.w_off..s.w_off + n].copy_from_slice(&he_normal(rng, s.init_fan_in, n));
+            }
         }
         v
     }

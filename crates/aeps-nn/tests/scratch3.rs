@@ -9,7 +9,7 @@ fn run(label: &str, synth: SyntheticConfig) {
     let base = evaluate(&ConstantPredictor::fit(&split.train, Label::Simulated), &split.test).unwrap();
     let phys = evaluate(&aeps_core::predictor::PhysicsPredictor::new(aeps_core::propulsion::LiuModel::iris_plus(0.9)), &split.test).unwrap();
     let mut rows = vec![("mean".to_string(), base), ("physics".to_string(), phys)];
-    for (name, cfg) in [("gnn", GnnTrainConfig::default()), ("gnn lr2e-3", GnnTrainConfig { learning_rate: 2e-3, ..Default::default() })] {
+    for (name, cfg) in [("gnn", GnnTrainConfig::default()), ("gnn noclip", GnnTrainConfig { grad_clip_norm: 0.0, ..Default::default() })] {
         let t = Instant::now();
         let (gnn, rep) = train_gnn_with_validation(&split.train, &split.validation, &cfg).unwrap();
         let el = t.elapsed();
@@ -18,10 +18,13 @@ fn run(label: &str, synth: SyntheticConfig) {
         rows.push((format!("{name} train"), evaluate(&gnn, &split.train).unwrap()));
         rows.push((name.to_string(), evaluate(&gnn, &split.test).unwrap()));
     }
-    let t = Instant::now();
-    let (bnn, rep) = train_bnn_with_validation(&split.train, &split.validation, &BnnTrainConfig::default()).unwrap();
-    println!("bnn: epochs {} best {} {:?}", rep.epochs, rep.best_epoch, t.elapsed());
-    rows.push(("bnn".to_string(), evaluate(&bnn, &split.test).unwrap()));
+    for (name, cfg) in [("bnn", BnnTrainConfig::default()), ("bnn noclip", BnnTrainConfig { grad_clip_norm: 0.0, ..Default::default() }), ("bnn kl0.1", BnnTrainConfig { kl_weight: 0.1, ..Default::default() }), ("bnn p300", BnnTrainConfig { patience: 300, ..Default::default() })] {
+        let t = Instant::now();
+        let (bnn, rep) = train_bnn_with_validation(&split.train, &split.validation, &cfg).unwrap();
+        let s: Vec<String> = (0..rep.epochs).step_by(100).map(|e| format!("{e}:{:.2}/{:.2}", rep.train_loss[e], rep.validation_loss[e])).collect();
+        println!("{name}: epochs {} best {} {:?} {}", rep.epochs, rep.best_epoch, t.elapsed(), s.join(" "));
+        rows.push((name.to_string(), evaluate(&bnn, &split.test).unwrap()));
+    }
     let r: Vec<(&str, EvalMetrics)> = rows.iter().map(|(n, m)| (n.as_str(), *m)).collect();
     println!("{}", comparison_table(&r));
 }
@@ -29,6 +32,5 @@ fn run(label: &str, synth: SyntheticConfig) {
 #[test]
 fn curves() {
     run("default 44", SyntheticConfig { num_trajectories: 44, ..Default::default() });
-    run("default 100", SyntheticConfig { num_trajectories: 100, ..Default::default() });
     run("feature-sufficient 44", SyntheticConfig { num_trajectories: 44, max_along_track_acceleration_mps2: 0.0, max_vertical_acceleration_mps2: 0.0, ..Default::default() });
 }
