@@ -190,7 +190,18 @@ fn main() -> ExitCode {
                 force,
                 progress: std::io::stderr().is_terminal(),
             };
+            // SIGINT / SIGTERM: finish the missions in flight, start no new ones, leave a
+            // partial summary and exit with 3.
+            let _ = ctrlc::set_handler(|| {
+                aeps_cli::run::INTERRUPTED.store(true, std::sync::atomic::Ordering::SeqCst);
+                eprintln!("interrupted: finishing the missions in flight; the summary will say it is partial");
+            });
             match run(&sc, &opts) {
+                Ok(summary) if summary.partial => {
+                    print!("{}", table(&summary));
+                    eprintln!("interrupted: {} of {} missions finished; partial results in {}", summary.missions_done, summary.missions_planned, opts.out.display());
+                    ExitCode::from(3)
+                }
                 Ok(summary) => {
                     if json {
                         println!("{}", serde_json::to_string_pretty(&summary).unwrap_or_default());

@@ -627,12 +627,17 @@ fn pct(x: f64) -> String {
     if x.is_finite() { format!("{:+.1} %", 100.0 * x) } else { "n/a".into() }
 }
 
+/// A number for the table: three decimals, or three significant digits when tiny.
+fn num(x: f64) -> String {
+    if x != 0.0 && x.abs() < 5e-4 { format!("{x:.2e}") } else { format!("{x:.3}") }
+}
+
 fn est_cell(e: Option<&Estimate>) -> String {
     match e {
         None => "-".into(),
         Some(e) if e.n == 0 => "n/a".into(),
-        Some(e) if e.n == 1 => format!("{:.3} (n = 1)", e.mean),
-        Some(e) => format!("{:.3} [{:.3}, {:.3}]", e.mean, e.ci_low, e.ci_high),
+        Some(e) if e.n == 1 => format!("{} (n = 1)", num(e.mean)),
+        Some(e) => format!("{} [{}, {}]", num(e.mean), num(e.ci_low), num(e.ci_high)),
     }
 }
 
@@ -644,7 +649,9 @@ fn summary_table_html(s: &Summary) -> String {
         "duration_s" => s.paper.duration_change,
         _ => None,
     };
-    let cases: Vec<&String> = s.cases.keys().collect();
+    // Normal first, as in the printed table.
+    let mut cases: Vec<&String> = s.cases.keys().collect();
+    cases.sort_by_key(|c| (c.as_str() != "normal", c.as_str() != "aeps", c.as_str()));
     let mut o = String::from("<table>\n<thead><tr><th>metric</th>");
     for c in &cases {
         o.push_str(&format!("<th>{} mean [95 % CI]</th>", html_escape(c)));

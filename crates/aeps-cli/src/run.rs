@@ -13,6 +13,9 @@ use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
+/// Set by SIGINT / SIGTERM: no new mission starts once it is set.
+pub static INTERRUPTED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
 /// Version of the summary.json layout.
 pub const SUMMARY_SCHEMA_VERSION: u32 = 1;
 
@@ -44,7 +47,7 @@ pub struct RunOptions {
 }
 
 /// The metrics aggregated per case, in summary order.
-pub const METRICS: [&str; 16] = [
+pub const METRICS: [&str; 17] = [
     "safety_min_m",
     "safety_dynamic_m",
     "curvature_mean_per_m",
@@ -54,6 +57,7 @@ pub const METRICS: [&str; 16] = [
     "power_peak_w",
     "agility",
     "duration_s",
+    "duration_success_s",
     "time_above_p_max_s",
     "unmet_energy_j",
     "cap_soc_at_manoeuvre",
@@ -76,6 +80,7 @@ pub fn metric(r: &MissionResult, name: &str) -> f64 {
         "power_peak_w" => r.power_peak_w,
         "agility" => r.agility,
         "duration_s" => r.duration_s,
+        "duration_success_s" => if r.outcome == Outcome::Success { r.duration_s } else { f64::NAN },
         "time_above_p_max_s" => r.time_above_p_max_s,
         "unmet_energy_j" => r.unmet_energy_j,
         "cap_soc_at_manoeuvre" => r.cap_soc_at_manoeuvre,
@@ -304,6 +309,9 @@ pub fn run(sc: &Scenario, opts: &RunOptions) -> Result<Summary> {
         for (trial, case) in jobs.iter().copied() {
             let tx = tx.clone();
             s.spawn(move |_| {
+                if INTERRUPTED.load(std::sync::atomic::Ordering::SeqCst) {
+                    return;
+                }
                 let r = fly(sc, opts, trial, case);
                 let _ = tx.send((trial, case, r));
             });
@@ -373,14 +381,15 @@ pub fn table(s: &Summary) -> String {
         "scenario {}  seed {}  missions {}/{}  ablation {:?}  predictor {}{note}\n\n",
         s.scenario, s.master_seed, s.missions_done, s.missions_planned, s.ablation, s.predictor
     ));
-    let rows: [(&str, &str, Option<f64>); 8] = [
+    let rows: [(&str, &str, Option<f64>); 9] = [
         ("safety S_min (m)", "safety_min_m", Some(s.paper.safety_change)),
         ("curvature mean (1/m)", "curvature_mean_per_m", Some(s.paper.complexity_change)),
         ("curvature var (1/m^2)", "curvature_var", None),
         ("power mean (W)", "power_mean_w", None),
         ("power peak (W)", "power_peak_w", None),
         ("agility A", "agility", Some(s.paper.agility_change)),
-        ("duration (s)", "duration_s", s.paper.duration_change),
+        ("duration (s)", "duration_s", None),
+        ("duration, successes (s)", "duration_success_s", s.paper.duration_change),
         ("cap SOC at manoeuvre", "cap_soc_at_manoeuvre", None),
     ];
     o.push_str(&format!("{:<24} {:>26} {:>26} {:>28} {:>9}\n", "metric", "normal mean [95% CI]", "aeps mean [95% CI]", "AEPS vs normal [95% CI]", "paper"));

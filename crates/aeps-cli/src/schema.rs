@@ -55,6 +55,7 @@ fn of_value(path: &str, v: &Value) -> Result<Value> {
 /// An object schema from a default table; `skip_default` names fields that get no
 /// `default` (required ones, and a tagged enum's tag).
 fn object(path: &str, m: &Map<String, Value>, skip_default: &[&str]) -> Result<Value> {
+    // Sections carry no `default` of their own: each field has one.
     let mut props = Map::new();
     for (k, v) in m {
         let sub = if path.is_empty() { k.clone() } else { format!("{path}.{k}") };
@@ -66,11 +67,7 @@ fn object(path: &str, m: &Map<String, Value>, skip_default: &[&str]) -> Result<V
         }
         props.insert(k.clone(), s);
     }
-    let mut o = json!({ "type": "object", "additionalProperties": false, "properties": props });
-    if !path.is_empty() {
-        o["default"] = Value::Object(m.clone());
-    }
-    Ok(o)
+    Ok(json!({ "type": "object", "additionalProperties": false, "properties": props }))
 }
 
 /// `oneOf` the variants of an internally tagged enum, each an object whose tag is a

@@ -586,3 +586,55 @@ fn a_realistic_simulated_minute_stays_under_five_megabytes() {
         "{mb:.3} MB per simulated minute exceeds the 5 MB budget"
     );
 }
+
+#[test]
+fn a_real_mission_logs_everything_it_emits() {
+    use aeps_sim::mission::{Ablation, Mission, MissionSpec};
+    use aeps_sim::planner::Case;
+    use aeps_sim::telemetry::Recorder;
+
+    let scenario = aeps_sim::scenario::parse_scenario(
+        include_str!("../../../scenarios/high.toml"),
+        "scenarios/high.toml",
+    )
+    .unwrap();
+    let spec = MissionSpec {
+        scenario: &scenario,
+        case: Case::Aeps,
+        trial: 0,
+        ablation: Ablation::None,
+        predictor: None,
+        inject_fault_at_s: None,
+    };
+    let mut recorder = Recorder::default();
+    Mission::run(&spec, &mut recorder).unwrap();
+    let path = test_dir("real_mission").join("high_aeps_0000.mcap");
+    let mut logger = McapLogger::create(&path).unwrap();
+    Mission::run(&spec, &mut logger).unwrap();
+    let stats = logger.finish().unwrap();
+
+    let frames = recorder.frames.len() as u64;
+    let expected: BTreeMap<String, u64> = [
+        (TOPIC_SCENE_STATIC, 1),
+        (TOPIC_SCENE, frames),
+        (TOPIC_PLAN, recorder.plans.len() as u64),
+        (TOPIC_TF, frames),
+        (TOPIC_LIDAR, recorder.scans.len() as u64),
+        (TOPIC_EVENTS, recorder.events.len() as u64),
+        (TOPIC_POWER, frames),
+        (TOPIC_UAV_STATE, frames),
+    ]
+    .into_iter()
+    .map(|(t, n)| (t.to_string(), n))
+    .collect();
+    assert_eq!(stats.messages_per_topic, expected);
+    let summary = verify_mcap(&path).unwrap();
+    assert_eq!(summary.messages_per_topic, expected);
+    println!(
+        "real mission: {:.1} s simulated, {} bytes, {:.3} MB per simulated minute",
+        stats.duration_s(),
+        stats.bytes,
+        stats.bytes_per_sim_minute().unwrap_or(0.0) / 1e6
+    );
+    assert!(stats.bytes_per_sim_minute().unwrap() < 5e6);
+}

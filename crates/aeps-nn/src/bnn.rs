@@ -8,9 +8,10 @@
 //! - Weights: mean-field Gaussian `w = mu + softplus(rho) * eps`, `eps ~ N(0, 1)`
 //!   (reparameterization trick), one weight draw per batch, prior `N(0, prior_std^2)`.
 //! - Loss per batch: mean Gaussian NLL + `kl_weight * KL(q || prior) / n_train`.
-//!   Adam, batches of `batch_size` (1100, the paper's n) reshuffled each epoch,
-//!   validation NLL of the mean weights after each epoch, early stopping after
-//!   `patience` epochs without improvement, the best epoch's weights are kept.
+//!   Adam, `round(n_train / batch_size)` equal batches of about `batch_size` (1100,
+//!   the paper's n) reshuffled each epoch, validation NLL of the mean weights after
+//!   each epoch, learning rate halved after `plateau_patience` epochs without
+//!   improvement, early stopping after `patience`; the best epoch's weights are kept.
 //! - Prediction: `mc_samples` weight sets drawn once from a seeded RNG when the model
 //!   is built or loaded; predictive mean = mean of the sets' means, variance = spread
 //!   of the means (epistemic) + mean of the learned noise variances (aleatoric). The
@@ -44,7 +45,7 @@ use crate::model_file::{self, ModelKind, NamedTensor};
 use crate::normalization::Normalization;
 use crate::rng::{Stream, rng_for, std_normal};
 use crate::training::{
-    EarlyStopping, LOG_VAR_MAX, LOG_VAR_MIN, TrainReport, gaussian_nll, scalar,
+    EarlyStopping, LOG_VAR_MAX, LOG_VAR_MIN, TrainReport, batch_count, gaussian_nll, scalar,
     single_threaded, tensor1, tensor2, to_vec,
 };
 
@@ -66,12 +67,16 @@ pub struct BnnTrainConfig {
     /// Largest L2 norm of each parameter tensor's gradient (clipped above it);
     /// 0 turns clipping off. Default 1.
     pub grad_clip_norm: f64,
-    /// Samples per batch. Default 1100 (the paper's batch size).
+    /// Samples per batch: the training set is split into `round(n / batch_size)`
+    /// equal batches. Default 1100 (the paper's batch size).
     pub batch_size: usize,
     /// Most epochs. Default 2000.
     pub max_epochs: usize,
     /// Epochs without a better validation loss before stopping. Default 100.
     pub patience: usize,
+    /// Epochs without a better validation loss before the learning rate is halved
+    /// (not below 1/64 of `learning_rate`); 0 keeps it constant. Default 20.
+    pub plateau_patience: usize,
     /// Share of the trajectories [`train_bnn`] holds out for validation. Default 0.15.
     pub validation_fraction: f64,
     /// Standard deviation of the Gaussian prior over weights. Default 1.
@@ -97,6 +102,7 @@ impl Default for BnnTrainConfig {
             batch_size: 1100,
             max_epochs: 2000,
             patience: 100,
+            plateau_patience: 20,
             validation_fraction: 0.15,
             prior_std: 1.0,
             init_posterior_std: 1e-3,
@@ -164,6 +170,7 @@ impl BnnTrainConfig {
             .with_batch_size(self.batch_size)
             .with_max_epochs(self.max_epochs)
             .with_patience(self.patience)
+            .with_plateau_patience(self.plateau_patience)
             .with_prior_std(self.prior_std)
             .with_init_posterior_std(self.init_posterior_std)
             .with_kl_weight(self.kl_weight)
@@ -194,6 +201,9 @@ pub(crate) struct BnnConfig {
     /// Early-stopping patience (epochs).
     #[config(default = 100)]
     pub patience: usize,
+    /// Learning-rate plateau patience (epochs, 0: off).
+    #[config(default = 20)]
+    pub plateau_patience: usize,
     /// Prior standard deviation.
     #[config(default = 1.0)]
     pub prior_std: f64,
@@ -335,7 +345,8 @@ fn run_training(
     let (xvs, yvs) = normalized(norm, xv_raw, yv_raw);
     let x_val = tensor2(xvs, yv_raw.len(), NUM_FEATURES, &inner);
     let y_val = tensor2(yvs, yv_raw.len(), 1, &inner);
-    let full_batch = n <= bc.batch_size;
+    let n_batches = batch_count(n, bc.batch_size);
+    let full_batch = n_batches == 1;
     let x_all = tensor2(xs.clone(), n, NUM_FEATURES, &device);
     let y_all = tensor2(ys.clone(), n, 1, &device);
 
@@ -350,7 +361,7 @@ fn run_training(
     let mut noise_rng = rng_for(bc.seed, Stream::WeightNoise);
     let mut order: Vec<usize> = (0..n).collect();
     let kl_scale = bc.kl_weight / n as f64;
-    let mut stop = EarlyStopping::new(bc.patience);
+    let mut stop = EarlyStopping::new(bc.learning_rate, bc.patience, bc.plateau_patience);
     let (mut best_mu, mut best_rho) = (Vec::new(), Vec::new());
     let (mut train_hist, mut val_hist) = (Vec::new(), Vec::new());
     let mut epochs = 0;
@@ -361,7 +372,7 @@ fn run_training(
         } else {
             order.shuffle(&mut batch_rng);
             order
-                .chunks(bc.batch_size)
+                .chunks(n.div_ceil(n_batches))
                 .map(|idx| {
                     let bx: Vec<f32> = idx
                         .iter()
@@ -390,7 +401,7 @@ fn run_training(
             let loss = gaussian_nll(out, by) + kl_to_prior(mu, sigma, bc.prior_std).mul_scalar(kl_scale);
             epoch_loss += scalar(loss.clone())? * m as f64;
             let grads = GradientsParams::from_grads(loss.backward(), &model);
-            model = optim.step(bc.learning_rate, model, grads);
+            model = optim.step(stop.lr, model, grads);
         }
         let train_loss = epoch_loss / n as f64;
         let mu_inner = model.mu.val().inner();
@@ -405,7 +416,7 @@ fn run_training(
         }
         train_hist.push(train_loss);
         val_hist.push(val_loss);
-        if stop.improved(epoch, val_loss) {
+        if stop.record(epoch, val_loss) {
             best_mu = to_vec(mu_inner)?;
             best_rho = to_vec(model.rho.val().inner())?;
         }

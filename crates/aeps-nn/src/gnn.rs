@@ -17,8 +17,9 @@
 //!   node `r = relu(h W_rn + b_rn + pool(h) W_rg)`, `out = r W_o + b_o` = (mean, log
 //!   noise variance) of the standardized power.
 //! - Training: Adam on the Gaussian NLL, batches of whole trajectories of about
-//!   `batch_size` knots (1100), early stopping on the validation NLL, all randomness
-//!   from ChaCha streams of `seed`, on one thread (bit-identical reruns).
+//!   `batch_size` knots (1100), learning rate halved on validation plateaus, early
+//!   stopping on the validation NLL, all randomness from ChaCha streams of `seed`, on
+//!   one thread (bit-identical reruns).
 //! - Prediction: a hand-written f32 forward pass over the plain weights (mean and
 //!   standard deviation `sqrt(exp(log variance))` per knot).
 
@@ -48,7 +49,7 @@ use crate::model_file::{self, ModelKind, NamedTensor};
 use crate::normalization::Normalization;
 use crate::rng::{Stream, rng_for};
 use crate::training::{
-    EarlyStopping, LOG_VAR_MAX, LOG_VAR_MIN, TrainReport, gaussian_nll, scalar, single_threaded,
+    EarlyStopping, LOG_VAR_MAX, LOG_VAR_MIN, TrainReport, batch_count, gaussian_nll, scalar, single_threaded,
     tensor1, tensor2, to_vec,
 };
 
@@ -71,12 +72,16 @@ pub struct GnnTrainConfig {
     /// Largest L2 norm of the gradient (clipped above it); 0 turns clipping off.
     /// Default 1.
     pub grad_clip_norm: f64,
-    /// Knots per batch (whole trajectories are packed up to it). Default 1100.
+    /// Knots per batch: whole trajectories are packed into `round(n / batch_size)`
+    /// batches of about equal size. Default 1100.
     pub batch_size: usize,
     /// Most epochs. Default 2000.
     pub max_epochs: usize,
     /// Epochs without a better validation loss before stopping. Default 100.
     pub patience: usize,
+    /// Epochs without a better validation loss before the learning rate is halved
+    /// (not below 1/64 of `learning_rate`); 0 keeps it constant. Default 20.
+    pub plateau_patience: usize,
     /// Share of the trajectories [`train_gnn`] holds out for validation. Default 0.15.
     pub validation_fraction: f64,
     /// Seed of every random stream (split, init, batches). Default 0.
@@ -94,6 +99,7 @@ impl Default for GnnTrainConfig {
             batch_size: 1100,
             max_epochs: 2000,
             patience: 100,
+            plateau_patience: 20,
             validation_fraction: 0.15,
             seed: 0,
         }
@@ -146,6 +152,7 @@ impl GnnTrainConfig {
             .with_batch_size(self.batch_size)
             .with_max_epochs(self.max_epochs)
             .with_patience(self.patience)
+            .with_plateau_patience(self.plateau_patience)
     }
 }
 
@@ -175,6 +182,9 @@ pub(crate) struct GnnConfig {
     /// Early-stopping patience (epochs).
     #[config(default = 100)]
     pub patience: usize,
+    /// Learning-rate plateau patience (epochs, 0: off).
+    #[config(default = 20)]
+    pub plateau_patience: usize,
 }
 
 /// The layers of the GNN in its flat parameter vector.
@@ -434,22 +444,24 @@ fn run_training(
     let device = Device::flex().autodiff();
     let inner = Device::flex();
     let layout = bc.layout();
-    // Pack whole graphs, in a seeded order, into batches of about batch_size knots.
+    // Pack whole graphs, in a seeded order, into round(n / batch_size) batches of
+    // about equal numbers of knots.
     let mut batch_rng = rng_for(bc.seed, Stream::Batches);
     let mut order: Vec<usize> = (0..train.len()).collect();
     order.shuffle(&mut batch_rng);
+    let n_nodes: usize = train.iter().map(|g| g.y.len()).sum();
+    let target = n_nodes.div_ceil(batch_count(n_nodes, bc.batch_size));
     let mut groups: Vec<Vec<&Graph>> = Vec::new();
     let mut count = 0;
     for &i in &order {
-        let len = train[i].y.len();
         match groups.last_mut() {
-            Some(g) if count + len <= bc.batch_size => g.push(&train[i]),
+            Some(g) if count < target => g.push(&train[i]),
             _ => {
                 groups.push(vec![&train[i]]);
                 count = 0;
             }
         }
-        count += len;
+        count += train[i].y.len();
     }
     let batches: Vec<GraphBatch> = groups.iter().map(|g| GraphBatch::new(g, &device)).collect();
     let val_refs: Vec<&Graph> = validation.iter().collect();
@@ -463,7 +475,7 @@ fn run_training(
             GradientClippingConfig::Norm(bc.grad_clip_norm as f32)
         }))
         .init();
-    let mut stop = EarlyStopping::new(bc.patience);
+    let mut stop = EarlyStopping::new(bc.learning_rate, bc.patience, bc.plateau_patience);
     let mut best = Vec::new();
     let (mut train_hist, mut val_hist) = (Vec::new(), Vec::new());
     let mut batch_order: Vec<usize> = (0..batches.len()).collect();
@@ -480,7 +492,7 @@ fn run_training(
             let loss = gaussian_nll(out, b.y.clone());
             epoch_loss += scalar(loss.clone())? * b.n as f64;
             let grads = GradientsParams::from_grads(loss.backward(), &model);
-            model = optim.step(bc.learning_rate, model, grads);
+            model = optim.step(stop.lr, model, grads);
         }
         let train_loss = epoch_loss / n_train as f64;
         let w_inner = model.weights.val().inner();
@@ -492,7 +504,7 @@ fn run_training(
         }
         train_hist.push(train_loss);
         val_hist.push(val_loss);
-        if stop.improved(epoch, val_loss) {
+        if stop.record(epoch, val_loss) {
             best = to_vec(w_inner)?;
         }
         if stop.should_stop(epoch) {

@@ -57,34 +57,59 @@ pub struct TrainReport {
     pub dataset_hash: String,
 }
 
-/// Keeps the best validation loss and says when to stop.
+/// Keeps the best validation loss, halves the learning rate on plateaus and says
+/// when to stop.
 pub(crate) struct EarlyStopping {
     patience: usize,
+    plateau_patience: usize,
+    min_lr: f64,
+    last_change: usize,
+    pub(crate) lr: f64,
     pub(crate) best: f64,
     pub(crate) best_epoch: usize,
 }
 
+/// Learning rates are not halved below `learning_rate / MIN_LR_DIVISOR`.
+pub(crate) const MIN_LR_DIVISOR: f64 = 64.0;
+
 impl EarlyStopping {
-    pub(crate) fn new(patience: usize) -> Self {
+    pub(crate) fn new(lr: f64, patience: usize, plateau_patience: usize) -> Self {
         EarlyStopping {
             patience,
+            plateau_patience,
+            min_lr: lr / MIN_LR_DIVISOR,
+            last_change: 0,
+            lr,
             best: f64::INFINITY,
             best_epoch: 0,
         }
     }
-    /// Record the loss of `epoch` (1-based); true if it is the best so far.
-    pub(crate) fn improved(&mut self, epoch: usize, loss: f64) -> bool {
+    /// Record the validation loss of `epoch` (1-based); true if it is the best so far.
+    /// Halves the learning rate after `plateau_patience` epochs without improvement.
+    pub(crate) fn record(&mut self, epoch: usize, loss: f64) -> bool {
         if loss < self.best {
             self.best = loss;
             self.best_epoch = epoch;
-            true
-        } else {
-            false
+            return true;
         }
+        if self.plateau_patience > 0
+            && epoch >= self.best_epoch.max(self.last_change) + self.plateau_patience
+            && self.lr > self.min_lr
+        {
+            self.lr = (self.lr * 0.5).max(self.min_lr);
+            self.last_change = epoch;
+        }
+        false
     }
     pub(crate) fn should_stop(&self, epoch: usize) -> bool {
         epoch >= self.best_epoch + self.patience
     }
+}
+
+/// Number of batches for `n` samples: `round(n / batch_size)`, at least 1, so that
+/// batches hold about `batch_size` samples each (no small remainder batch).
+pub(crate) fn batch_count(n: usize, batch_size: usize) -> usize {
+    ((n as f64 / batch_size as f64).round() as usize).max(1)
 }
 
 pub(crate) fn tensor1(values: Vec<f32>, device: &Device) -> Tensor<1> {

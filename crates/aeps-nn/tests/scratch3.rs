@@ -9,7 +9,7 @@ fn run(label: &str, synth: SyntheticConfig) {
     let base = evaluate(&ConstantPredictor::fit(&split.train, Label::Simulated), &split.test).unwrap();
     let phys = evaluate(&aeps_core::predictor::PhysicsPredictor::new(aeps_core::propulsion::LiuModel::iris_plus(0.9)), &split.test).unwrap();
     let mut rows = vec![("mean".to_string(), base), ("physics".to_string(), phys)];
-    for (name, cfg) in [("gnn", GnnTrainConfig::default()), ("gnn noclip", GnnTrainConfig { grad_clip_norm: 0.0, ..Default::default() })] {
+    for (name, cfg) in [("gnn", GnnTrainConfig::default()), ("gnn lr2e-3", GnnTrainConfig { learning_rate: 2e-3, ..Default::default() })] {
         let t = Instant::now();
         let (gnn, rep) = train_gnn_with_validation(&split.train, &split.validation, &cfg).unwrap();
         let el = t.elapsed();
@@ -18,7 +18,7 @@ fn run(label: &str, synth: SyntheticConfig) {
         rows.push((format!("{name} train"), evaluate(&gnn, &split.train).unwrap()));
         rows.push((name.to_string(), evaluate(&gnn, &split.test).unwrap()));
     }
-    for (name, cfg) in [("bnn", BnnTrainConfig::default()), ("bnn noclip", BnnTrainConfig { grad_clip_norm: 0.0, ..Default::default() }), ("bnn kl0.1", BnnTrainConfig { kl_weight: 0.1, ..Default::default() }), ("bnn p300", BnnTrainConfig { patience: 300, ..Default::default() })] {
+    for (name, cfg) in [("bnn", BnnTrainConfig::default()), ("bnn lr3e-3", BnnTrainConfig { learning_rate: 3e-3, ..Default::default() })] {
         let t = Instant::now();
         let (bnn, rep) = train_bnn_with_validation(&split.train, &split.validation, &cfg).unwrap();
         let s: Vec<String> = (0..rep.epochs).step_by(100).map(|e| format!("{e}:{:.2}/{:.2}", rep.train_loss[e], rep.validation_loss[e])).collect();
@@ -31,6 +31,7 @@ fn run(label: &str, synth: SyntheticConfig) {
 
 #[test]
 fn curves() {
-    run("default 44", SyntheticConfig { num_trajectories: 44, ..Default::default() });
-    run("feature-sufficient 44", SyntheticConfig { num_trajectories: 44, max_along_track_acceleration_mps2: 0.0, max_vertical_acceleration_mps2: 0.0, ..Default::default() });
+    run("fs 200", SyntheticConfig { num_trajectories: 200, max_along_track_acceleration_mps2: 0.0, max_vertical_acceleration_mps2: 0.0, ..Default::default() });
+    run("fs 176 short", SyntheticConfig { num_trajectories: 176, min_knots: 8, max_knots: 12, max_along_track_acceleration_mps2: 0.0, max_vertical_acceleration_mps2: 0.0, ..Default::default() });
+    run("default 176 short", SyntheticConfig { num_trajectories: 176, min_knots: 8, max_knots: 12, ..Default::default() });
 }

@@ -7,7 +7,7 @@
 //! pipeline. Range noise is a pure function of `(seed, scan index, ray index)`
 //! ([`crate::noise::gaussian`]), so both cases of a paired trial see the same noise.
 
-use crate::noise::{gaussian, stream};
+use crate::noise::{gaussian_from_hash, hash_prefix, hash_suffix, stream};
 use crate::world::{World, WorldError};
 use serde::{Deserialize, Serialize};
 
@@ -133,19 +133,45 @@ pub struct LidarPoint {
     pub position_m: [f64; 3],
 }
 
+/// A box that may be hit during one scan, with the azimuth bins it covers.
+#[derive(Clone, Copy, Debug)]
+struct Candidate {
+    /// Distance from the sensor to the box's AABB (m): rays stop looking once their
+    /// best hit is nearer.
+    near_m: f64,
+    /// Index into the world's dynamic boxes if `dynamic`, else its static boxes.
+    index: u32,
+    dynamic: bool,
+    /// Seen from the sensor over every azimuth (the sensor is above or inside it).
+    full: bool,
+    /// First azimuth bin and number of bins covered.
+    first_bin: i64,
+    bins: u32,
+}
+
 /// A rotating lidar with reusable buffers: after the first scan, scanning allocates
-/// nothing.
+/// nothing (unless a scan meets more obstacles than any before).
 ///
 /// The sensor is yaw-stabilised: its frame is level (z up) and turned by the yaw passed
 /// to [`Lidar::scan`]; the airframe's roll and pitch do not tilt it.
+///
+/// A scan casts against the same boxes and ground plane as [`World::cast_ray`], culled
+/// per scan: boxes out of range are dropped, and each remaining box is listed only in
+/// the azimuth bins it spans as seen from the sensor, nearest first.
 #[derive(Clone, Debug)]
 pub struct Lidar {
     cfg: LidarConfig,
     /// Unit ray directions in the sensor frame, by ray index.
     dirs: Vec<[f64; 3]>,
+    /// Channels whose rays are (nearly) vertical: they test every candidate.
+    polar: Vec<bool>,
     points: Vec<LidarPoint>,
     points_world: Vec<[f64; 3]>,
-    candidates: Vec<u32>,
+    candidates: Vec<Candidate>,
+    bin_start: Vec<u32>,
+    bin_items: Vec<u32>,
+    full_items: Vec<u32>,
+    all_items: Vec<u32>,
 }
 
 impl Lidar {
@@ -156,6 +182,7 @@ impl Lidar {
     pub fn new(cfg: LidarConfig) -> Result<Self, WorldError> {
         cfg.validate()?;
         let mut dirs = Vec::with_capacity(cfg.rays_per_scan());
+        let mut polar = Vec::with_capacity(cfg.channels as usize);
         for ch in 0..cfg.channels {
             let elev_deg = if cfg.channels == 1 {
                 0.5 * (cfg.vertical_fov_min_deg + cfg.vertical_fov_max_deg)
@@ -165,6 +192,7 @@ impl Lidar {
                         / f64::from(cfg.channels - 1)
             };
             let (se, ce) = elev_deg.to_radians().sin_cos();
+            polar.push(ce < 1e-6);
             for az in 0..cfg.azimuth_steps {
                 let a = core::f64::consts::TAU * f64::from(az) / f64::from(cfg.azimuth_steps);
                 let (sa, ca) = a.sin_cos();
@@ -174,9 +202,14 @@ impl Lidar {
         Ok(Self {
             cfg,
             dirs,
+            polar,
             points: Vec::new(),
             points_world: Vec::new(),
             candidates: Vec::new(),
+            bin_start: Vec::new(),
+            bin_items: Vec::new(),
+            full_items: Vec::new(),
+            all_items: Vec::new(),
         })
     }
 
@@ -197,8 +230,8 @@ impl Lidar {
     ///
     /// The ego UAV(s) inserted with [`World::insert_uav`] are invisible to the sensor.
     /// Range noise for ray `r` of scan `scan_index` is
-    /// `range_noise_std_m * gaussian(seed, LIDAR_RANGE, scan_index, r)`. A non-finite
-    /// position or yaw gives an empty scan.
+    /// `range_noise_std_m * gaussian(seed, LIDAR_RANGE, scan_index, r)`; a noisy range
+    /// below 0 is clamped to 0. A non-finite position or yaw gives an empty scan.
     pub fn scan(
         &mut self,
         world: &World,
@@ -212,34 +245,190 @@ impl Lidar {
         if !(sensor_position.iter().all(|c| c.is_finite()) && sensor_yaw_rad.is_finite()) {
             return &self.points;
         }
+        self.prepare(world, sensor_position, sensor_yaw_rad);
+        let o = sensor_position;
         let range = self.cfg.range_m;
-        world.dynamic_ray_candidates(sensor_position, range, &mut self.candidates);
+        let steps = self.cfg.azimuth_steps as usize;
         let (sy, cy) = sensor_yaw_rad.sin_cos();
         let std = self.cfg.range_noise_std_m;
+        let noise_key = hash_prefix(seed, stream::LIDAR_RANGE, scan_index);
+        let statics = world.static_boxes();
+        let dynamics = world.dynamic_boxes();
         for (i, d) in self.dirs.iter().enumerate() {
             let dw = [cy * d[0] - sy * d[1], sy * d[0] + cy * d[1], d[2]];
-            let Some(hit) = world.cast_ray_among(sensor_position, dw, range, &self.candidates)
-            else {
-                continue;
+            // Ground plane (solid half-space z <= 0).
+            let mut best = range;
+            let mut hit = false;
+            if o[2] <= 0.0 {
+                best = 0.0;
+                hit = true;
+            } else if dw[2] < 0.0 {
+                let t = -o[2] / dw[2];
+                if t <= best {
+                    best = t;
+                    hit = true;
+                }
+            }
+            let inv = [1.0 / dw[0], 1.0 / dw[1], 1.0 / dw[2]];
+            let bin = i % steps;
+            let lists: [&[u32]; 2] = if self.polar[i / steps] {
+                [&self.all_items, &[]]
+            } else {
+                let (s, e) = (self.bin_start[bin] as usize, self.bin_start[bin + 1] as usize);
+                [&self.full_items, &self.bin_items[s..e]]
             };
+            for list in lists {
+                for &c in list {
+                    let c = &self.candidates[c as usize];
+                    if hit && c.near_m > best {
+                        break;
+                    }
+                    let t = if c.dynamic {
+                        dynamics[c.index as usize].cast(o, dw, best)
+                    } else {
+                        slab_inv(o, dw, inv, &statics[c.index as usize], best)
+                    };
+                    if let Some(t) = t
+                        && (!hit || t < best)
+                    {
+                        best = t;
+                        hit = true;
+                    }
+                }
+            }
+            if !hit {
+                continue;
+            }
             let noise = if std > 0.0 {
-                std * gaussian(seed, stream::LIDAR_RANGE, scan_index, i as u64)
+                std * gaussian_from_hash(hash_suffix(noise_key, i as u64))
             } else {
                 0.0
             };
-            let r = (hit.distance_m + noise).max(0.0);
+            let r = (best + noise).max(0.0);
             self.points.push(LidarPoint {
                 ray_index: i as u32,
                 range_m: r,
                 position_m: [d[0] * r, d[1] * r, d[2] * r],
             });
-            self.points_world.push([
-                sensor_position[0] + dw[0] * r,
-                sensor_position[1] + dw[1] * r,
-                sensor_position[2] + dw[2] * r,
-            ]);
+            self.points_world
+                .push([o[0] + dw[0] * r, o[1] + dw[1] * r, o[2] + dw[2] * r]);
         }
         &self.points
+    }
+
+    /// Collects the boxes in range and bins them by the azimuths they span.
+    fn prepare(&mut self, world: &World, o: [f64; 3], yaw: f64) {
+        let range = self.cfg.range_m;
+        let steps = i64::from(self.cfg.azimuth_steps);
+        let step = core::f64::consts::TAU / steps as f64;
+        self.candidates.clear();
+        let mut push = |min: [f64; 3], max: [f64; 3], index: usize, dynamic: bool| {
+            let mut s = 0.0;
+            for k in 0..3 {
+                let g = (min[k] - o[k]).max(o[k] - max[k]);
+                if g > 0.0 {
+                    s += g * g;
+                }
+            }
+            let near_m = s.sqrt();
+            if near_m > range {
+                return;
+            }
+            const EPS: f64 = 1e-6;
+            let inside = o[0] >= min[0] - EPS
+                && o[0] <= max[0] + EPS
+                && o[1] >= min[1] - EPS
+                && o[1] <= max[1] + EPS;
+            let (mut first_bin, mut bins, mut full) = (0, 0, inside);
+            if !inside {
+                // The footprint lies in an open half-plane seen from the sensor: its
+                // corners span less than pi around the direction to its centre.
+                let cx = 0.5 * (min[0] + max[0]) - o[0];
+                let cy = 0.5 * (min[1] + max[1]) - o[1];
+                let phi = cy.atan2(cx);
+                let (sp, cp) = phi.sin_cos();
+                let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+                for (x, y) in [(min[0], min[1]), (max[0], min[1]), (min[0], max[1]), (max[0], max[1])] {
+                    let (dx, dy) = (x - o[0], y - o[1]);
+                    let rel = (cp * dy - sp * dx).atan2(cp * dx + sp * dy);
+                    lo = lo.min(rel);
+                    hi = hi.max(rel);
+                }
+                // Sensor-frame azimuths, widened by a bin each side against rounding.
+                let a0 = phi + lo - yaw;
+                let a1 = phi + hi - yaw;
+                let k0 = (a0 / step).floor() as i64 - 1;
+                let k1 = (a1 / step).ceil() as i64 + 1;
+                if k1 - k0 + 1 >= steps {
+                    full = true;
+                } else {
+                    first_bin = k0.rem_euclid(steps);
+                    bins = (k1 - k0 + 1) as u32;
+                }
+            }
+            self.candidates.push(Candidate {
+                near_m,
+                index: index as u32,
+                dynamic,
+                full,
+                first_bin,
+                bins,
+            });
+        };
+        for (k, b) in world.static_boxes().iter().enumerate() {
+            push(b.min, b.max, k, false);
+        }
+        for (k, b) in world.dynamic_boxes().iter().enumerate() {
+            let h = b.aabb_half();
+            push(
+                [b.center[0] - h[0], b.center[1] - h[1], b.center[2] - h[2]],
+                [b.center[0] + h[0], b.center[1] + h[1], b.center[2] + h[2]],
+                k,
+                true,
+            );
+        }
+        self.candidates.sort_by(|a, b| {
+            a.near_m
+                .total_cmp(&b.near_m)
+                .then(a.dynamic.cmp(&b.dynamic))
+                .then(a.index.cmp(&b.index))
+        });
+        // CSR lists per azimuth bin, in nearest-first order.
+        let n_bins = steps as usize;
+        self.bin_start.clear();
+        self.bin_start.resize(n_bins + 1, 0);
+        self.full_items.clear();
+        self.all_items.clear();
+        for (ci, c) in self.candidates.iter().enumerate() {
+            self.all_items.push(ci as u32);
+            if c.full {
+                self.full_items.push(ci as u32);
+            } else {
+                for m in 0..i64::from(c.bins) {
+                    self.bin_start[((c.first_bin + m) % steps) as usize + 1] += 1;
+                }
+            }
+        }
+        for k in 1..=n_bins {
+            self.bin_start[k] += self.bin_start[k - 1];
+        }
+        self.bin_items.clear();
+        self.bin_items.resize(self.bin_start[n_bins] as usize, 0);
+        // Fill, using the starts as cursors, then shift them back.
+        for (ci, c) in self.candidates.iter().enumerate() {
+            if c.full {
+                continue;
+            }
+            for m in 0..i64::from(c.bins) {
+                let b = ((c.first_bin + m) % steps) as usize;
+                self.bin_items[self.bin_start[b] as usize] = ci as u32;
+                self.bin_start[b] += 1;
+            }
+        }
+        for k in (1..=n_bins).rev() {
+            self.bin_start[k] = self.bin_start[k - 1];
+        }
+        self.bin_start[0] = 0;
     }
 
     /// The returns of the last scan, sensor frame.
@@ -356,7 +545,13 @@ pub(crate) fn slab(o: [f64; 3], d: [f64; 3], lo: [f64; 3], hi: [f64; 3], t_max: 
 /// Ray against an axis-aligned box with a precomputed inverse direction (`inv[i]` is
 /// unused where `d[i] == 0`).
 #[inline]
-fn slab_inv(o: [f64; 3], d: [f64; 3], inv: [f64; 3], b: &StaticBox, t_max: f64) -> Option<f64> {
+pub(crate) fn slab_inv(
+    o: [f64; 3],
+    d: [f64; 3],
+    inv: [f64; 3],
+    b: &StaticBox,
+    t_max: f64,
+) -> Option<f64> {
     let mut t0 = 0.0f64;
     let mut t1 = t_max;
     for i in 0..3 {

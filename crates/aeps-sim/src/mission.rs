@@ -150,6 +150,7 @@ pub struct MissionResult {
     /// Time with load above P_max (s).
     pub time_above_p_max_s: f64,
     /// Mean capacitor SOC when an avoidance started (NaN if none).
+    #[serde(deserialize_with = "f64_or_nan")]
     pub cap_soc_at_manoeuvre: f64,
     /// Capacitor SOC at the end.
     pub cap_soc_end: f64,
@@ -162,15 +163,23 @@ pub struct MissionResult {
     /// Replans.
     pub replans: u32,
     /// Mean clearance of the avoidance modes chosen (m; NaN if none).
+    #[serde(deserialize_with = "f64_or_nan")]
     pub mode_clearance_mean_m: f64,
     /// Mean speed of the avoidance modes chosen (m/s; NaN if none).
+    #[serde(deserialize_with = "f64_or_nan")]
     pub mode_speed_mean_mps: f64,
     /// Steps where power bound the acceleration.
     pub power_bound_steps: u32,
     /// Steps where tilt bound.
     pub tilt_bound_steps: u32,
     /// Mean absolute error of the plan's predicted power against the flown power (W).
+    #[serde(deserialize_with = "f64_or_nan")]
     pub predictor_mae_w: f64,
+}
+
+/// Deserialize an `f64` written as `null` (serde_json's NaN) back to NaN.
+fn f64_or_nan<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
 }
 
 /// What to fly.

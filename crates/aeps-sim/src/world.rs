@@ -1710,18 +1710,6 @@ impl World {
         })
     }
 
-    /// Fills `out` with the moving obstacles a ray of length `range_m` from `origin` may
-    /// hit (bounding-sphere test), for [`World::cast_ray_among`].
-    pub fn dynamic_ray_candidates(&self, origin: [f64; 3], range_m: f64, out: &mut Vec<u32>) {
-        out.clear();
-        for (k, b) in self.dynamic_boxes.iter().enumerate() {
-            let d = sub(b.center, origin);
-            if dot(d, d).sqrt() - b.radius <= range_m {
-                out.push(k as u32);
-            }
-        }
-    }
-
     /// Casts a ray with the fast caster against everything but the inserted UAVs.
     /// `dir` need not be unit length; `distance_m` is in metres along it. `None` if
     /// nothing is hit within `max_range_m` or the input is unusable.
@@ -1730,22 +1718,14 @@ impl World {
         self.cast_ray_impl(origin, dir, max_range_m, 0..self.dynamic_boxes.len())
     }
 
-    /// [`World::cast_ray`] against the static scene, the ground and only the moving
-    /// obstacles listed by [`World::dynamic_ray_candidates`].
-    #[must_use]
-    pub fn cast_ray_among(
-        &self,
-        origin: [f64; 3],
-        dir: [f64; 3],
-        max_range_m: f64,
-        candidates: &[u32],
-    ) -> Option<RayHit> {
-        self.cast_ray_impl(
-            origin,
-            dir,
-            max_range_m,
-            candidates.iter().map(|k| *k as usize),
-        )
+    /// The static buildings as axis-aligned boxes (for the lidar's scan set-up).
+    pub(crate) fn static_boxes(&self) -> &[StaticBox] {
+        &self.static_scene.boxes
+    }
+
+    /// The moving obstacles as oriented boxes, as of the last step.
+    pub(crate) fn dynamic_boxes(&self) -> &[OrientedBox] {
+        &self.dynamic_boxes
     }
 
     #[inline]
