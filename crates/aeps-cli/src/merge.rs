@@ -505,7 +505,7 @@ pub fn merge(opts: &MergeOptions) -> Result<MergeOutcome> {
         }
     }
 
-    header.shard = (1, 1);
+    // MUTANT header.shard = (1, 1);
     header.missions_done = rows.len();
     header.missions_planned = planned;
     header.partial = false;

@@ -67,7 +67,7 @@ fn object(path: &str, m: &Map<String, Value>, skip_default: &[&str]) -> Result<V
         }
         props.insert(k.clone(), s);
     }
-    Ok(json!({ "type": "object", "additionalProperties": false, "properties": props }))
+    Ok(json!({ "type": "object", "additionalProperties": true, "properties": props }))
 }
 
 /// `oneOf` the variants of an internally tagged enum, each an object whose tag is a

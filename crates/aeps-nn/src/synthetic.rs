@@ -45,11 +45,12 @@ use crate::rng::{Stream, rng_for, std_normal};
 pub struct SyntheticConfig {
     /// Seed. Default 0.
     pub seed: u64,
-    /// Number of trajectories. Default 40.
+    /// Number of trajectories. Default 130 (about 1100 training knots after a 70 %
+    /// split: the paper's batch).
     pub num_trajectories: usize,
-    /// Fewest knots of a trajectory. Default 30.
+    /// Fewest knots of a trajectory. Default 8.
     pub min_knots: usize,
-    /// Most knots of a trajectory. Default 50.
+    /// Most knots of a trajectory. Default 16.
     pub max_knots: usize,
     /// Time between knots (s). Default 0.1.
     pub dt_s: f64,
@@ -75,9 +76,9 @@ impl Default for SyntheticConfig {
     fn default() -> Self {
         SyntheticConfig {
             seed: 0,
-            num_trajectories: 40,
-            min_knots: 30,
-            max_knots: 50,
+            num_trajectories: 130,
+            min_knots: 8,
+            max_knots: 16,
             dt_s: 0.1,
             min_speed_mps: 3.0,
             max_speed_mps: 8.0,
@@ -305,8 +306,22 @@ mod tests {
             assert!((s.paper_label_w - s.physics_w).abs() < 0.01);
         }
         assert!(max_k > 0.2, "turns expected, max curvature {max_k}");
+        let fs = SyntheticConfig {
+            max_along_track_acceleration_mps2: 0.0,
+            max_vertical_acceleration_mps2: 0.0,
+            ..cfg
+        }
+        .plans()
+        .unwrap();
+        for plan in &fs {
+            for k in plan {
+                // Turns only: the acceleration is perpendicular to the velocity.
+                assert!(k.velocity.dot(k.acceleration).abs() < 1e-9);
+                assert!((k.velocity.z - plan[0].velocity.z).abs() < 1e-12);
+            }
+        }
         for t in a.trajectories() {
-            assert!((30..=50).contains(&t.len()));
+            assert!((8..=16).contains(&t.len()));
             assert!((t[1].t_s - t[0].t_s - 0.1).abs() < 1e-12);
         }
     }
@@ -314,7 +329,7 @@ mod tests {
     #[test]
     fn simulated_noise_has_the_stated_std() {
         let cfg = SyntheticConfig {
-            num_trajectories: 60,
+            num_trajectories: 200,
             noise_std_w: 3.0,
             ..SyntheticConfig::default()
         };

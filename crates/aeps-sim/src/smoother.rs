@@ -133,8 +133,11 @@ pub enum SmootherError {
 /// Smoother parameters: horizon, weights and interior-point settings.
 ///
 /// Plain data with public fields; [`SmootherConfig::default`] gives the documented
-/// defaults and [`SmootherConfig::check`] validates a value.
-#[derive(Clone, Debug, PartialEq)]
+/// defaults and [`SmootherConfig::check`] validates a value. It deserializes (with
+/// serde) from a table in which every field is optional and unknown fields are
+/// refused.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct SmootherConfig {
     /// Number N of free knots after the fixed start; the horizon is `N * dt_s` long
     /// and a solution has N + 1 knots. Default 40.
@@ -163,6 +166,11 @@ pub struct SmootherConfig {
     /// Clarabel's default of 10 and is as robust on the random feasibility suite,
     /// while none at all fails on some hard problems.
     pub equilibrate_iters: u32,
+    /// Largest fraction of the step to the cone boundary an interior-point
+    /// iteration takes, in (0, 1). Default 0.99, Clarabel's own: 0.995 saves half an
+    /// iteration on N = 40 replans but stalled at the iteration limit on some
+    /// N = 20 replans of the bench.
+    pub max_step_fraction: f64,
     /// Iterative refinement of each KKT solve. Default false: it doubles the cost of
     /// an iteration and this well-scaled problem reaches violations of about 1e-7
     /// without it.
@@ -187,6 +195,7 @@ impl Default for SmootherConfig {
             tol_feas: 1e-8,
             tol_infeas: 1e-8,
             equilibrate_iters: 1,
+            max_step_fraction: 0.99,
             iterative_refinement: false,
             accept_violation: 1e-5,
         }
@@ -228,6 +237,13 @@ impl SmootherConfig {
                 return Err(bad(field, "finite and >= 0", value));
             }
         }
+        if !(self.max_step_fraction > 0.0 && self.max_step_fraction < 1.0) {
+            return Err(bad(
+                "max_step_fraction",
+                "in (0, 1)",
+                self.max_step_fraction,
+            ));
+        }
         if self.max_iter == 0 {
             return Err(bad("max_iter", ">= 1", 0.0));
         }
@@ -246,6 +262,7 @@ impl SmootherConfig {
             equilibrate_enable: self.equilibrate_iters > 0,
             equilibrate_max_iter: self.equilibrate_iters,
             iterative_refinement_enable: self.iterative_refinement,
+            max_step_fraction: self.max_step_fraction,
             // Data updates (solver reuse) need the problem structure untouched.
             presolve_enable: false,
             input_sparse_dropzeros: false,
@@ -545,6 +562,12 @@ impl SmootherProblemBuilder {
             position,
             weight,
         });
+        self
+    }
+
+    /// Add several soft waypoints, each with its own weight.
+    pub fn waypoints(mut self, waypoints: impl IntoIterator<Item = Waypoint>) -> Self {
+        self.waypoints.extend(waypoints);
         self
     }
 
@@ -1412,6 +1435,15 @@ mod tests {
         c.check().unwrap();
         assert_eq!(c.knots, 40);
         assert_eq!(c.dt_s, 0.1);
+    }
+
+    #[test]
+    fn config_reads_from_toml_with_defaults_and_refuses_unknown_fields() {
+        let c: SmootherConfig = toml::from_str("knots = 20\ndt_s = 0.05\n").unwrap();
+        assert_eq!(c.knots, 20);
+        assert_eq!(c.dt_s, 0.05);
+        assert_eq!(c.max_iter, SmootherConfig::default().max_iter);
+        assert!(toml::from_str::<SmootherConfig>("knot = 20\n").is_err());
     }
 
     #[test]

@@ -112,31 +112,55 @@ fn fast_caster_matches_rapier_query_pipeline() {
 }
 
 #[test]
-fn lidar_scan_rays_match_rapier() {
-    // The lidar's own rays (exact zero direction components included: level channel,
-    // azimuth 0 and 90 deg) from points of the route.
+fn lidar_scans_match_rapier() {
+    // Whole noise-free lidar scans (exact zero direction components included: level
+    // channel, azimuths 0 and 90 deg; one vertical channel) from points of the route and
+    // above a roof, at several yaws: every ray's return or miss equals rapier's.
     let (world, route) = busy_world(5, 20.0);
-    let lidar = aeps_sim::lidar::Lidar::new(aeps_sim::lidar::LidarConfig {
-        channels: 17,
+    let mut lidar = aeps_sim::lidar::Lidar::new(aeps_sim::lidar::LidarConfig {
+        channels: 19,
+        vertical_fov_min_deg: -90.0,
+        vertical_fov_max_deg: 45.0,
+        range_noise_std_m: 0.0,
         ..Default::default()
     })
     .expect("lidar");
-    let mut n = 0;
-    for s in [0.0, 55.0, 130.0, 260.0] {
-        let (o, _) = route.point_at_arc(s);
+    let roof = world
+        .obstacles()
+        .find(|o| o.class == ObstacleClass::Building)
+        .map(|b| [b.position[0], b.position[1], 2.0 * b.half_extents[2] + 3.0])
+        .expect("a building");
+    let mut origins: Vec<[f64; 3]> = [0.0, 55.0, 130.0, 260.0, 399.0]
+        .iter()
+        .map(|s| route.point_at_arc(*s).0)
+        .collect();
+    origins.push(roof);
+    let (mut compared, mut hits) = (0, 0);
+    for (k, o) in origins.iter().enumerate() {
+        let yaw = 0.7 * k as f64 - 1.0;
+        let (sy, cy) = f64::sin_cos(yaw);
+        let pts = lidar.scan(&world, *o, yaw, k as u64, 0).to_vec();
+        let mut next = pts.iter().peekable();
         for i in 0..lidar.config().rays_per_scan() as u32 {
             let d = lidar.ray_direction(i).expect("ray");
-            let a = world.cast_ray(o, d, 60.0);
-            let b = world.cast_ray_rapier(o, d, 60.0);
-            match (a, b) {
+            let dw = [cy * d[0] - sy * d[1], sy * d[0] + cy * d[1], d[2]];
+            let reference = world.cast_ray_rapier(*o, dw, 60.0);
+            let mine = next.next_if(|p| p.ray_index == i);
+            match (mine, reference) {
                 (None, None) => {}
-                (Some(a), Some(b)) => {
-                    assert!((a.distance_m - b.distance_m).abs() < 1e-4, "ray {i}: {a:?} vs {b:?}");
-                    n += 1;
+                (Some(p), Some(r)) => {
+                    assert!(
+                        (p.range_m - r.distance_m).abs() < 1e-4,
+                        "origin {o:?} ray {i}: {} vs rapier {r:?}",
+                        p.range_m
+                    );
+                    hits += 1;
                 }
-                other => panic!("ray {i} from {o:?}: {other:?}"),
+                other => panic!("origin {o:?} yaw {yaw} ray {i}: {other:?}"),
             }
+            compared += 1;
         }
     }
-    assert!(n > 1000, "{n} hits compared");
+    println!("{compared} lidar rays compared, {hits} returns");
+    assert!(hits > 5000, "{hits} returns compared");
 }

@@ -58,8 +58,8 @@ fn check_scan(yaw: f64, box_center: [f64; 3], noise_std: f64) -> Vec<(u32, f64)>
             p.ray_index,
             p.range_m
         );
-        for k in 0..3 {
-            assert!((p.position_m[k] - d[k] * p.range_m).abs() < 1e-12);
+        for (q, dk) in p.position_m.iter().zip(d) {
+            assert!((q - dk * p.range_m).abs() < 1e-12);
         }
         box_hits += usize::from(on_box);
     }
