@@ -16,3 +16,4 @@ pub mod scenario;
 pub mod smoother;
 pub mod telemetry;
 pub mod uav;
+pub mod dataset;

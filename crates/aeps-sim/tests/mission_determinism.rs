@@ -69,3 +69,20 @@ fn injected_fault_is_a_numerical_fault_outcome() {
     assert_eq!(r.outcome, aeps_sim::mission::Outcome::NumericalFault);
     assert!(r.detail.contains("t = 2.00"), "{}", r.detail);
 }
+
+#[test]
+fn dataset_labels_are_flown_power() {
+    let sc = scenario();
+    let samples = aeps_sim::dataset::generate(&sc, 0..1, 8).expect("generates");
+    assert!(samples.len() > 100, "{} samples", samples.len());
+    let mut diff = 0.0;
+    for s in &samples {
+        assert!(s.simulated_w > 50.0 && s.simulated_w < 500.0, "{s:?}");
+        assert!((s.paper_label_w - s.physics_w).abs() < 1e-2, "{s:?}");
+        diff += (s.simulated_w - s.physics_w).abs();
+    }
+    // Flown power differs from planned power (wind, controller): the labels are not P~.
+    assert!(diff / samples.len() as f64 > 0.5, "mean |sim - physics| = {}", diff / samples.len() as f64);
+    let again = aeps_sim::dataset::generate(&sc, 0..1, 8).unwrap();
+    assert_eq!(samples, again);
+}

@@ -1,0 +1,120 @@
+//! The dataset generator: planned trajectories from real missions, each flown to its
+//! end in the simulator to label every knot with the power it actually took.
+//!
+//! For each trial, an AEPS-case mission is flown and every plan handed to the
+//! controller is recorded. Each plan is then flown on its own from its first knot by
+//! the same UAV model (thrust-vector controller, attitude lag, power limit) on a fresh
+//! bus in the mission's wind field; the mean bus load over each knot interval is the
+//! knot's `simulated` label. The physics label `P~` is the power model on the plan in
+//! still air and the `paper` label adds the paper's curvature terms (DESIGN.md
+//! section 6). One sample per knot; samples of one plan share a trajectory id.
+
+use crate::mission::{Ablation, Mission, MissionSpec, stream_seed, streams, trial_seed};
+use crate::planner::Case;
+use crate::scenario::Scenario;
+use crate::telemetry::TelemetryObserver;
+use crate::uav::{UavModel, sample_trajectory};
+use aeps_core::G;
+use aeps_core::Vec3;
+use aeps_core::bus::PowerBus;
+use aeps_core::ems::RuleBasedStrategy;
+use aeps_core::predictor::{Knot, KnotFeatures, knot_features, paper_label_w};
+use aeps_core::propulsion::{FlightState, PowerModel};
+use aeps_core::sample::PowerSample;
+use aeps_core::wind::{TurbulentWind, WindField};
+
+/// Records the plans of a mission.
+#[derive(Default)]
+struct PlanRecorder {
+    plans: Vec<Vec<Knot>>,
+}
+
+impl TelemetryObserver for PlanRecorder {
+    fn on_plan(&mut self, _t_s: f64, knots: &[Knot], _mode: &str) {
+        self.plans.push(knots.to_vec());
+    }
+}
+
+/// Fly one plan to its end from its first knot; the mean bus load (W) over each knot
+/// interval (the last knot takes the last interval's).
+#[must_use]
+pub fn fly_for_labels<W: WindField>(sc: &Scenario, knots: &[Knot], wind: &W) -> Vec<f64> {
+    let dt = sc.simulation.dt_s;
+    let mut uav = UavModel::new(sc.airframe);
+    let Ok(mut bus) = PowerBus::new(&sc.power) else { return vec![f64::NAN; knots.len()] };
+    bus.capacitor_mut().set_soc(1.0);
+    let mut ems = RuleBasedStrategy::new(sc.ems.rule_based);
+    let Some(first) = knots.first() else { return Vec::new() };
+    let (mut p, mut v) = (first.position, first.velocity);
+    let mut sums = vec![0.0; knots.len()];
+    let mut counts = vec![0u32; knots.len()];
+    let t_end = knots.last().map_or(first.t_s, |k| k.t_s);
+    let mut t = first.t_s;
+    let mut k = 0usize;
+    while t < t_end {
+        let Some(r) = sample_trajectory(knots, t) else { break };
+        let w = wind.wind_at(t, p);
+        let a_cmd = uav.track(&r, p, v);
+        let d = uav.demand(a_cmd, v, w, bus.state(dt).bus_max_w(), dt);
+        let s = bus.step(d.load_w, dt, &mut ems);
+        let thrust = uav.thrust_for_delivered(&d, s.to_load_w, v, w);
+        let f = uav.force_n(thrust, v, w);
+        while k + 1 < knots.len() && knots[k + 1].t_s <= t {
+            k += 1;
+        }
+        sums[k] += s.to_load_w;
+        counts[k] += 1;
+        v += (f / uav.mass_kg() - Vec3::Z * G) * dt;
+        p += v * dt;
+        t += dt;
+    }
+    let mut out: Vec<f64> = sums.iter().zip(&counts).map(|(s, c)| if *c > 0 { s / f64::from(*c) } else { f64::NAN }).collect();
+    // The last knot has no interval of its own.
+    if out.len() >= 2 && out[out.len() - 1].is_nan() {
+        let n = out.len();
+        out[n - 1] = out[n - 2];
+    }
+    out
+}
+
+/// Generate labelled samples from `trials` AEPS missions of a scenario, keeping every
+/// `plan_stride`-th plan (plans 0.5 s apart overlap heavily).
+pub fn generate(sc: &Scenario, trials: std::ops::Range<u64>, plan_stride: usize) -> Result<Vec<PowerSample>, crate::world::WorldError> {
+    let mut out = Vec::new();
+    for trial in trials {
+        let spec = MissionSpec { scenario: sc, case: Case::Aeps, trial, ablation: Ablation::PhysicsPredictor, predictor: None, inject_fault_at_s: None };
+        let mut rec = PlanRecorder::default();
+        Mission::run(&spec, &mut rec)?;
+        let seed = trial_seed(sc.master_seed, trial);
+        let wind = TurbulentWind::new(&sc.wind, stream_seed(seed, streams::WIND)).map_err(|e| crate::world::WorldError::InvalidArgument(e.to_string()))?;
+        for (pi, plan) in rec.plans.iter().enumerate().step_by(plan_stride.max(1)) {
+            if plan.len() < 2 {
+                continue;
+            }
+            let labels = fly_for_labels(sc, plan, &wind);
+            let mut feats = vec![KnotFeatures::default(); plan.len()];
+            if knot_features(plan, &mut feats).is_err() {
+                continue;
+            }
+            let traj_id = trial * 1_000_000 + pi as u64;
+            let t0 = plan[0].t_s;
+            for (i, (k, f)) in plan.iter().zip(&feats).enumerate() {
+                let physics = sc.model.power_w(&FlightState { velocity: k.velocity, acceleration: k.acceleration, wind: Vec3::ZERO });
+                if !(labels[i].is_finite() && physics.is_finite()) {
+                    continue;
+                }
+                out.push(PowerSample {
+                    trajectory_id: traj_id,
+                    knot_index: i as u32,
+                    t_s: k.t_s - t0,
+                    position: k.position.to_array(),
+                    features: *f,
+                    physics_w: physics,
+                    paper_label_w: paper_label_w(physics, f.curvature_per_m, f.trajectory_length_m, f.mean_curvature_per_m),
+                    simulated_w: labels[i],
+                });
+            }
+        }
+    }
+    Ok(out)
+}
