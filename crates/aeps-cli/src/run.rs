@@ -207,13 +207,13 @@ pub fn summarize(sc: &Scenario, opts: &RunOptions, results: &BTreeMap<(u64, Case
 }
 
 /// Columns of trials.csv.
-pub const CSV_COLUMNS: [&str; 40] = [
+pub const CSV_COLUMNS: [&str; 42] = [
     "trial", "seed", "case", "outcome", "duration_s", "route_length_m", "route_done_m", "safety_min_m", "safety_static_m",
     "safety_vehicle_m", "safety_falling_m", "safety_uav_m", "safety_dynamic_m", "curvature_mean_per_m", "curvature_var",
     "curvature_max_per_m", "power_mean_w", "power_peak_w", "agility", "energy_fuel_cell_j", "energy_battery_j",
     "energy_capacitor_j", "hydrogen_g", "unmet_energy_j", "time_above_p_max_s", "cap_soc_at_manoeuvre", "cap_soc_end",
     "encounters", "avoidances", "fallbacks", "replans", "mode_clearance_mean_m", "mode_speed_mean_mps", "power_bound_steps",
-    "tilt_bound_steps", "predictor_mae_w", "detail", "mcap", "ablation", "scenario",
+    "tilt_bound_steps", "smoother_solved", "smoother_failed", "predictor_mae_w", "detail", "mcap", "ablation", "scenario",
 ];
 
 fn csv_field(s: &str) -> String {

@@ -168,6 +168,10 @@ pub struct MissionResult {
     /// Mean speed of the avoidance modes chosen (m/s; NaN if none).
     #[serde(deserialize_with = "f64_or_nan")]
     pub mode_speed_mean_mps: f64,
+    /// Avoidance plans the QP smoother solved.
+    pub smoother_solved: u32,
+    /// Avoidance plans the smoother did not solve (the geometric plan was flown).
+    pub smoother_failed: u32,
     /// Steps where power bound the acceleration.
     pub power_bound_steps: u32,
     /// Steps where tilt bound.
@@ -283,6 +287,7 @@ impl Mission {
         let mut tracks: Vec<ObstacleTrack> = Vec::new();
         let mut known_moving: Vec<u32> = Vec::new();
         let (mut replans, mut avoidances, mut fallbacks) = (0u32, 0u32, 0u32);
+        let (mut qp_ok, mut qp_failed) = (0u32, 0u32);
         let (mut mode_c, mut mode_v) = (0.0, 0.0);
         let (mut soc_at, mut n_soc) = (0.0, 0u32);
         let (mut power_bound, mut tilt_bound) = (0u32, 0u32);
@@ -336,6 +341,14 @@ impl Mission {
                 let pred = if use_predictor { Some(predictor) } else { None };
                 let new_plan = planner.plan(&input, pred, strategy.get());
                 replans += 1;
+                match new_plan.smoother {
+                    Some(crate::smoother::SmootherStatus::Solved) => qp_ok += 1,
+                    Some(status) => {
+                        qp_failed += 1;
+                        obs.on_event(t, EventLevel::Warning, &format!("smoother {status:?}: flying the geometric avoidance"));
+                    }
+                    None => {}
+                }
                 let was_avoiding = plan.as_ref().is_some_and(|p| p.kind != PlanKind::Patrol);
                 if new_plan.kind != PlanKind::Patrol && !was_avoiding {
                     avoidances += 1;
@@ -501,6 +514,8 @@ impl Mission {
             replans,
             mode_clearance_mean_m: nan_if(n_soc, mode_c),
             mode_speed_mean_mps: nan_if(n_soc, mode_v),
+            smoother_solved: qp_ok,
+            smoother_failed: qp_failed,
             power_bound_steps: power_bound,
             tilt_bound_steps: tilt_bound,
             predictor_mae_w: nan_if(n_pred, pred_err),

@@ -28,6 +28,7 @@ use aeps_core::G;
 use serde::{Deserialize, Serialize};
 
 use crate::route::PatrolRoute;
+use crate::smoother::{Smoother, SmootherConfig, SmootherProblem, SmootherStatus};
 
 /// The normal case's fixed avoidance setting (DESIGN.md section 4).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -233,6 +234,8 @@ pub struct Plan {
     pub predicted: Vec<PowerEstimate>,
     /// Candidates evaluated.
     pub candidates: u32,
+    /// Outcome of the QP smoother on this plan (None: not smoothed, a patrol plan).
+    pub smoother: Option<SmootherStatus>,
 }
 
 /// Which case a planner plans for.
@@ -289,6 +292,7 @@ pub struct Planner {
     times: Vec<f64>,
     offset: f64,
     side: Vec3,
+    smoother: Option<Smoother>,
 }
 
 /// A reference state along the plan: arc length, lateral offset and their rates.
@@ -345,6 +349,46 @@ impl Planner {
             times: vec![0.0; n],
             offset: 0.0,
             side: Vec3::Y,
+            smoother: Smoother::new(&SmootherConfig { knots: n.saturating_sub(1).max(1), dt_s: cfg.knot_dt_s, ..SmootherConfig::default() }).ok(),
+        }
+    }
+
+    /// Refine an avoidance on the QP smoother: minimum jerk near the geometric plan's
+    /// knots, the mode's acceleration bound as a cone at every knot, a speed bound, and
+    /// a half-space per knot keeping the predicted obstacle at least half the mode's
+    /// clearance away. A failed solve keeps the geometric plan (already checked
+    /// against the predicted obstacle) and is reported in the status.
+    fn smooth(&mut self, knots: Vec<Knot>, mode: &AvoidanceMode, track: &ObstacleTrack, t0: f64, hull: f64) -> (Vec<Knot>, Option<SmootherStatus>) {
+        let Some(smoother) = self.smoother.as_mut() else { return (knots, None) };
+        let n = knots.len();
+        if n < 3 || smoother.config().knots + 1 != n {
+            return (knots, None);
+        }
+        let cfg = smoother.config().clone();
+        let mut b = SmootherProblem::builder(&cfg, knots[0])
+            .accel_limit(mode.accel_limit_mps2.max(0.5))
+            .max_speed(mode.speed_mps.max(self.cfg.cruise_speed_mps) + 2.0)
+            .min_altitude(2.0);
+        for (k, kn) in knots.iter().enumerate().skip(1) {
+            b = b.waypoint(k, kn.position);
+            let o = track.predict(kn.t_s - t0);
+            let rel = kn.position - o;
+            let need = track.radius_m() + hull + 0.5 * mode.clearance_m;
+            if rel.norm() < need + 4.0 {
+                if let Some(nrm) = rel.normalized() {
+                    let offset = nrm.dot(o) + need;
+                    if nrm.dot(kn.position) >= offset {
+                        b = b.half_space(k, nrm, offset);
+                    }
+                }
+            }
+        }
+        let Ok(problem) = b.build() else { return (knots, Some(SmootherStatus::NumericalError)) };
+        let sol = smoother.solve(&problem);
+        if sol.status == SmootherStatus::Solved && sol.knots.len() == n {
+            (sol.knots, Some(SmootherStatus::Solved))
+        } else {
+            (knots, Some(sol.status))
         }
     }
     /// The case.
@@ -488,7 +532,7 @@ impl Planner {
         let Some((track, ttc)) = threat else {
             self.offset = self.offset_decay(1.0 / self.cfg.replan_hz);
             let predicted = self.predict(predictor, &nominal);
-            return Plan { knots: nominal, kind: PlanKind::Patrol, mode: AvoidanceMode { clearance_m: 0.0, speed_mps: cruise, accel_limit_mps2: self.a_normal }, threat: None, time_to_conflict_s: f64::INFINITY, predicted, candidates: 0 };
+            return Plan { knots: nominal, kind: PlanKind::Patrol, mode: AvoidanceMode { clearance_m: 0.0, speed_mps: cruise, accel_limit_mps2: self.a_normal }, threat: None, time_to_conflict_s: f64::INFINITY, predicted, candidates: 0, smoother: None };
         };
         let mut candidates = 0u32;
         if self.case == Case::Aeps {
@@ -512,9 +556,11 @@ impl Planner {
                             continue;
                         }
                     }
-                    let predicted = self.est.clone();
                     self.offset = lat.amp;
-                    return Plan { knots, kind: PlanKind::Avoid, mode: AvoidanceMode { clearance_m: c, speed_mps: v, accel_limit_mps2: self.a_bus }, threat: Some(track.id), time_to_conflict_s: ttc, predicted, candidates };
+                    let mode = AvoidanceMode { clearance_m: c, speed_mps: v, accel_limit_mps2: self.a_bus };
+                    let (knots, status) = self.smooth(knots, &mode, &track, inp.t_s, inp.hull_radius_m);
+                    let predicted = self.predict(predictor, &knots);
+                    return Plan { knots, kind: PlanKind::Avoid, mode, threat: Some(track.id), time_to_conflict_s: ttc, predicted, candidates, smoother: status };
                 }
             }
         }
@@ -523,9 +569,10 @@ impl Planner {
         self.side = side;
         self.offset = lat.amp;
         let knots = self.build(inp, mode.speed_mps, mode.accel_limit_mps2, Some(&lat));
+        let (knots, status) = self.smooth(knots, &mode, &track, inp.t_s, inp.hull_radius_m);
         let predicted = self.predict(predictor, &knots);
         let kind = if self.case == Case::Aeps { PlanKind::AvoidFallback } else { PlanKind::Avoid };
-        Plan { knots, kind, mode, threat: Some(track.id), time_to_conflict_s: ttc, predicted, candidates }
+        Plan { knots, kind, mode, threat: Some(track.id), time_to_conflict_s: ttc, predicted, candidates, smoother: status }
     }
 
     fn predict(&mut self, predictor: Option<&dyn PowerPredictor>, knots: &[Knot]) -> Vec<PowerEstimate> {
