@@ -16,8 +16,11 @@
 //! partial), writes `summary.json` and `trials.csv` of shard `1/1`, and hard-links (or,
 //! across file systems, copies) the MCAP logs.
 
-use crate::run::{CSV_COLUMNS, RunOptions, SUMMARY_SCHEMA_VERSION, Summary, mcap_name, summarize, trials_csv, write_atomic};
-use aeps_sim::mission::{Ablation, MissionResult, Outcome, trial_seed};
+use crate::run::{
+    CSV_COLUMNS, RunOptions, SUMMARY_SCHEMA_VERSION, Summary, mcap_name, summarize, trials_csv,
+    write_atomic,
+};
+use aeps_sim::mission::{Ablation, MissionResult, trial_seed};
 use aeps_sim::planner::Case;
 use aeps_sim::scenario::{Scenario, parse_scenario};
 use anyhow::{Context, Result, anyhow, bail};
@@ -93,7 +96,10 @@ impl RunFolder {
     /// The results, keyed as [`summarize`] takes them.
     #[must_use]
     pub fn results(&self) -> BTreeMap<(u64, Case), MissionResult> {
-        self.rows.iter().map(|(k, r)| (*k, r.result.clone())).collect()
+        self.rows
+            .iter()
+            .map(|(k, r)| (*k, r.result.clone()))
+            .collect()
     }
 
     /// True when the rows name MCAP logs (the run was not `--no-mcap`). A folder
@@ -110,15 +116,17 @@ impl RunFolder {
     /// Only if the built-in stand-in scenario fails to parse (a bug).
     pub fn summary(&self) -> Result<Summary> {
         let (sc, opts) = stand_in(&self.header, self.has_mcap())?;
-        Ok(summarize(&sc, &opts, &self.results(), self.header.missions_planned, &self.header.predictor))
+        Ok(summarize(
+            &sc,
+            &opts,
+            &self.results(),
+            self.header.missions_planned,
+            &self.header.predictor,
+        ))
     }
 }
 
 fn parse_case(s: &str) -> Option<Case> {
-    serde_json::from_value(serde_json::Value::String(s.to_string())).ok()
-}
-
-fn parse_outcome(s: &str) -> Option<Outcome> {
     serde_json::from_value(serde_json::Value::String(s.to_string())).ok()
 }
 
@@ -131,14 +139,23 @@ fn parse_shard_field(s: &str) -> Option<(u64, u64)> {
 
 /// Read the header fields of a `summary.json` text. `file` names it in errors.
 pub fn parse_header(text: &str, file: &str) -> Result<RunHeader> {
-    let raw: RawHeader = serde_json::from_str(text).with_context(|| format!("{file}: not a summary.json written by `aeps-cli run`"))?;
+    let raw: RawHeader = serde_json::from_str(text)
+        .with_context(|| format!("{file}: not a summary.json written by `aeps-cli run`"))?;
     if raw.schema_version != SUMMARY_SCHEMA_VERSION {
-        bail!("{file}: schema_version {} is not the version this aeps-cli reads ({SUMMARY_SCHEMA_VERSION})", raw.schema_version);
+        bail!(
+            "{file}: schema_version {} is not the version this aeps-cli reads ({SUMMARY_SCHEMA_VERSION})",
+            raw.schema_version
+        );
     }
-    let shard = parse_shard_field(&raw.shard).ok_or_else(|| anyhow!("{file}: shard {:?} is not K/N with 1 <= K <= N", raw.shard))?;
+    let shard = parse_shard_field(&raw.shard)
+        .ok_or_else(|| anyhow!("{file}: shard {:?} is not K/N with 1 <= K <= N", raw.shard))?;
     let mut cases = Vec::new();
     for name in raw.cases.keys() {
-        cases.push(parse_case(name).ok_or_else(|| anyhow!("{file}: unknown case {name:?} (expected normal or aeps)"))?);
+        cases.push(
+            parse_case(name).ok_or_else(|| {
+                anyhow!("{file}: unknown case {name:?} (expected normal or aeps)")
+            })?,
+        );
     }
     cases.sort();
     Ok(RunHeader {
@@ -220,75 +237,190 @@ pub fn parse_csv(text: &str, file: &str) -> Result<Vec<(usize, Vec<String>)>> {
 pub fn parse_trials_csv(text: &str, file: &str) -> Result<Vec<TrialRow>> {
     let records = parse_csv(text, file)?;
     let Some((_, header)) = records.first() else {
-        bail!("{file}: empty file (expected the header line {})", CSV_COLUMNS.join(","));
+        bail!(
+            "{file}: empty file (expected the header line {})",
+            CSV_COLUMNS.join(",")
+        );
     };
-    if header.iter().map(String::as_str).ne(CSV_COLUMNS.iter().copied()) {
-        bail!("{file}: header is not the trials.csv layout of this aeps-cli\n  found:    {}\n  expected: {}", header.join(","), CSV_COLUMNS.join(","));
+    if header
+        .iter()
+        .map(String::as_str)
+        .ne(CSV_COLUMNS.iter().copied())
+    {
+        bail!(
+            "{file}: header is not the trials.csv layout of this aeps-cli\n  found:    {}\n  expected: {}",
+            header.join(","),
+            CSV_COLUMNS.join(",")
+        );
     }
-    records.iter().skip(1).map(|(line, rec)| parse_row(rec, &format!("{file}:{line}"))).collect()
+    records
+        .iter()
+        .skip(1)
+        .map(|(line, rec)| parse_row(rec, &format!("{file}:{line}")))
+        .collect()
 }
 
 fn parse_row(rec: &[String], at: &str) -> Result<TrialRow> {
     if rec.len() != CSV_COLUMNS.len() {
         bail!("{at}: {} fields, expected {}", rec.len(), CSV_COLUMNS.len());
     }
-    let cell: BTreeMap<&str, &str> = CSV_COLUMNS.iter().copied().zip(rec.iter().map(String::as_str)).collect();
-    let get = |c: &str| cell.get(c).copied().unwrap_or("");
-    let f = |c: &str| -> Result<f64> {
-        let s = get(c);
-        if s.is_empty() { Ok(f64::NAN) } else { s.parse().map_err(|_| anyhow!("{at}: column {c}: {s:?} is not a number")) }
-    };
-    let u32_ = |c: &str| -> Result<u32> { get(c).parse().map_err(|_| anyhow!("{at}: column {c}: {:?} is not a whole number", get(c))) };
-    let u64_ = |c: &str| -> Result<u64> { get(c).parse().map_err(|_| anyhow!("{at}: column {c}: {:?} is not a whole number", get(c))) };
-    let case = parse_case(get("case")).ok_or_else(|| anyhow!("{at}: column case: {:?} is not normal or aeps", get("case")))?;
-    let outcome = parse_outcome(get("outcome")).ok_or_else(|| anyhow!("{at}: column outcome: unknown outcome {:?}", get("outcome")))?;
-    let result = MissionResult {
-        case,
-        trial: u64_("trial")?,
-        seed: u64_("seed")?,
-        outcome,
-        detail: get("detail").to_string(),
-        duration_s: f("duration_s")?,
-        route_length_m: f("route_length_m")?,
-        route_done_m: f("route_done_m")?,
-        safety_min_m: f("safety_min_m")?,
-        safety_static_m: f("safety_static_m")?,
-        safety_vehicle_m: f("safety_vehicle_m")?,
-        safety_falling_m: f("safety_falling_m")?,
-        safety_uav_m: f("safety_uav_m")?,
-        safety_dynamic_m: f("safety_dynamic_m")?,
-        curvature_mean_per_m: f("curvature_mean_per_m")?,
-        curvature_var: f("curvature_var")?,
-        curvature_max_per_m: f("curvature_max_per_m")?,
-        power_mean_w: f("power_mean_w")?,
-        power_peak_w: f("power_peak_w")?,
-        agility: f("agility")?,
-        energy_fuel_cell_j: f("energy_fuel_cell_j")?,
-        energy_battery_j: f("energy_battery_j")?,
-        energy_capacitor_j: f("energy_capacitor_j")?,
-        hydrogen_g: f("hydrogen_g")?,
-        unmet_energy_j: f("unmet_energy_j")?,
-        time_above_p_max_s: f("time_above_p_max_s")?,
-        cap_soc_at_manoeuvre: f("cap_soc_at_manoeuvre")?,
-        cap_soc_end: f("cap_soc_end")?,
-        encounters: u32_("encounters")?,
-        avoidances: u32_("avoidances")?,
-        fallbacks: u32_("fallbacks")?,
-        replans: u32_("replans")?,
-        mode_clearance_mean_m: f("mode_clearance_mean_m")?,
-        mode_speed_mean_mps: f("mode_speed_mean_mps")?,
-        power_bound_steps: u32_("power_bound_steps")?,
-        tilt_bound_steps: u32_("tilt_bound_steps")?,
-        predictor_mae_w: f("predictor_mae_w")?,
-    };
-    Ok(TrialRow { result, mcap: get("mcap").to_string() })
+    let cells: BTreeMap<&'static str, &str> = CSV_COLUMNS
+        .iter()
+        .copied()
+        .zip(rec.iter().map(String::as_str))
+        .collect();
+    let result = MissionResult::deserialize(RowDeserializer { cells: &cells })
+        .map_err(|e| anyhow!("{at}: {e}"))?;
+    Ok(TrialRow {
+        result,
+        mcap: cells.get("mcap").copied().unwrap_or_default().to_string(),
+    })
+}
+
+/// Deserializes a [`MissionResult`] (or any flat struct) from the cells of one
+/// trials.csv row, by field name. A field that is no column of trials.csv (a field
+/// newer than [`CSV_COLUMNS`]) reads as 0, NaN or empty: [`read_run_folder`]
+/// then proves the rows still give back both files, or refuses the folder.
+struct RowDeserializer<'a> {
+    cells: &'a BTreeMap<&'static str, &'a str>,
+}
+
+impl<'de> serde::Deserializer<'de> for RowDeserializer<'_> {
+    type Error = serde::de::value::Error;
+
+    fn deserialize_any<V: serde::de::Visitor<'de>>(self, _v: V) -> Result<V::Value, Self::Error> {
+        Err(serde::de::Error::custom(
+            "a trials.csv row reads only into a struct",
+        ))
+    }
+
+    fn deserialize_struct<V: serde::de::Visitor<'de>>(
+        self,
+        _name: &'static str,
+        fields: &'static [&'static str],
+        v: V,
+    ) -> Result<V::Value, Self::Error> {
+        let cells = fields
+            .iter()
+            .map(|f| {
+                (
+                    *f,
+                    Cell {
+                        column: f,
+                        text: self.cells.get(f).copied(),
+                    },
+                )
+            })
+            .collect::<Vec<_>>();
+        v.visit_map(serde::de::value::MapDeserializer::new(cells.into_iter()))
+    }
+
+    serde::forward_to_deserialize_any! {
+        bool i8 i16 i32 i64 i128 u8 u16 u32 u64 u128 f32 f64 char str string bytes byte_buf option unit
+        unit_struct newtype_struct seq tuple tuple_struct map enum identifier ignored_any
+    }
+}
+
+/// One cell: `text` is `None` when trials.csv has no such column.
+struct Cell<'a> {
+    column: &'static str,
+    text: Option<&'a str>,
+}
+
+impl Cell<'_> {
+    fn parse<T: std::str::FromStr>(
+        &self,
+        what: &str,
+    ) -> Result<Option<T>, serde::de::value::Error> {
+        match self.text {
+            None => Ok(None),
+            Some(s) => s.parse().map(Some).map_err(|_| {
+                serde::de::Error::custom(format!("column {}: {s:?} is not {what}", self.column))
+            }),
+        }
+    }
+}
+
+impl<'de> serde::de::IntoDeserializer<'de, serde::de::value::Error> for Cell<'_> {
+    type Deserializer = Self;
+    fn into_deserializer(self) -> Self {
+        self
+    }
+}
+
+macro_rules! whole_number {
+    ($($de:ident $visit:ident $t:ty),*) => {$(
+        fn $de<V: serde::de::Visitor<'de>>(self, v: V) -> Result<V::Value, Self::Error> {
+            v.$visit(self.parse::<$t>("a whole number")?.unwrap_or(0))
+        }
+    )*};
+}
+
+impl<'de> serde::Deserializer<'de> for Cell<'_> {
+    type Error = serde::de::value::Error;
+
+    fn deserialize_any<V: serde::de::Visitor<'de>>(self, v: V) -> Result<V::Value, Self::Error> {
+        v.visit_string(self.text.unwrap_or_default().to_string())
+    }
+
+    fn deserialize_f64<V: serde::de::Visitor<'de>>(self, v: V) -> Result<V::Value, Self::Error> {
+        // The writer leaves NaN (serde_json's null) empty.
+        match self.text {
+            None | Some("") => v.visit_f64(f64::NAN),
+            Some(_) => v.visit_f64(self.parse::<f64>("a number")?.unwrap_or(f64::NAN)),
+        }
+    }
+
+    fn deserialize_f32<V: serde::de::Visitor<'de>>(self, v: V) -> Result<V::Value, Self::Error> {
+        self.deserialize_f64(v)
+    }
+
+    fn deserialize_option<V: serde::de::Visitor<'de>>(self, v: V) -> Result<V::Value, Self::Error> {
+        match self.text {
+            None | Some("") => v.visit_none(),
+            Some(_) => v.visit_some(self),
+        }
+    }
+
+    fn deserialize_bool<V: serde::de::Visitor<'de>>(self, v: V) -> Result<V::Value, Self::Error> {
+        v.visit_bool(self.parse::<bool>("true or false")?.unwrap_or(false))
+    }
+
+    fn deserialize_enum<V: serde::de::Visitor<'de>>(
+        self,
+        _name: &'static str,
+        variants: &'static [&'static str],
+        v: V,
+    ) -> Result<V::Value, Self::Error> {
+        let s = self.text.unwrap_or_default();
+        if !variants.contains(&s) {
+            return Err(serde::de::Error::custom(format!(
+                "column {}: {s:?} is none of {}",
+                self.column,
+                variants.join(", ")
+            )));
+        }
+        v.visit_enum(
+            serde::de::IntoDeserializer::<serde::de::value::Error>::into_deserializer(
+                s.to_string(),
+            ),
+        )
+    }
+
+    whole_number!(deserialize_u8 visit_u8 u8, deserialize_u16 visit_u16 u16, deserialize_u32 visit_u32 u32, deserialize_u64 visit_u64 u64,
+        deserialize_i8 visit_i8 i8, deserialize_i16 visit_i16 i16, deserialize_i32 visit_i32 i32, deserialize_i64 visit_i64 i64);
+
+    serde::forward_to_deserialize_any! {
+        i128 u128 char str string bytes byte_buf unit unit_struct newtype_struct seq tuple tuple_struct map struct identifier ignored_any
+    }
 }
 
 /// A scenario and options that make [`summarize`] and [`trials_csv`] write what the
 /// run described by `h` wrote. Both read only the scenario's name and master seed, and
 /// the options' trials, cases, ablation, shard and MCAP flag.
 fn stand_in(h: &RunHeader, mcap: bool) -> Result<(Scenario, RunOptions)> {
-    let mut sc = parse_scenario("name = \"merge\"\n", "<merge>").context("the built-in minimal scenario")?;
+    let mut sc =
+        parse_scenario("name = \"merge\"\n", "<merge>").context("the built-in minimal scenario")?;
     sc.file.name = h.scenario.clone();
     sc.file.master_seed = h.master_seed;
     let opts = RunOptions {
@@ -326,7 +458,10 @@ fn read_text(path: &Path, what: &str) -> Result<String> {
 /// and summary.json byte for byte.
 pub fn read_run_folder(dir: &Path) -> Result<RunFolder> {
     if !dir.is_dir() {
-        bail!("run folder {} does not exist (or is not a folder)", dir.display());
+        bail!(
+            "run folder {} does not exist (or is not a folder)",
+            dir.display()
+        );
     }
     let what = "is this the output folder of `aeps-cli run`?";
     let sum_path = dir.join("summary.json");
@@ -341,35 +476,61 @@ pub fn read_run_folder(dir: &Path) -> Result<RunFolder> {
         let r = &row.result;
         let at = format!("{csv_name}: trial {} ({})", r.trial, r.case.name());
         if r.trial >= header.trials_requested || r.trial % n != k - 1 {
-            bail!("{at} does not belong to shard {k}/{n} of {} trials", header.trials_requested);
+            bail!(
+                "{at} does not belong to shard {k}/{n} of {} trials",
+                header.trials_requested
+            );
         }
         if !header.cases.contains(&r.case) {
             bail!("{at}: case {} was not flown in this run", r.case.name());
         }
         if r.seed != trial_seed(header.master_seed, r.trial) {
-            bail!("{at}: seed {} is not the seed of this trial under master seed {}", r.seed, header.master_seed);
+            bail!(
+                "{at}: seed {} is not the seed of this trial under master seed {}",
+                r.seed,
+                header.master_seed
+            );
         }
         if !row.mcap.is_empty() && row.mcap != mcap_name(r.trial, r.case) {
-            bail!("{at}: mcap {:?}, expected {:?}", row.mcap, mcap_name(r.trial, r.case));
+            bail!(
+                "{at}: mcap {:?}, expected {:?}",
+                row.mcap,
+                mcap_name(r.trial, r.case)
+            );
         }
         if rows.insert((r.trial, r.case), row).is_some() {
             bail!("{at} appears twice");
         }
     }
     if rows.len() != header.missions_done {
-        bail!("{}: missions_done is {} but {} holds {} rows (was the run killed between writing the two?)", sum_path.display(), header.missions_done, csv_name, rows.len());
+        bail!(
+            "{}: missions_done is {} but {} holds {} rows (was the run killed between writing the two?)",
+            sum_path.display(),
+            header.missions_done,
+            csv_name,
+            rows.len()
+        );
     }
-    let folder = RunFolder { dir: dir.to_path_buf(), header, rows };
+    let folder = RunFolder {
+        dir: dir.to_path_buf(),
+        header,
+        rows,
+    };
     let with_mcap: BTreeSet<bool> = folder.rows.values().map(|r| !r.mcap.is_empty()).collect();
     if with_mcap.len() > 1 {
         bail!("{csv_name}: some rows name an MCAP log and some do not");
     }
     let (sc, opts) = stand_in(&folder.header, folder.has_mcap())?;
     if trials_csv(&sc, &opts, &folder.results()) != csv_text {
-        bail!("{csv_name}: written back, the rows differ from the file (edited by hand, or from another aeps-cli version?)");
+        bail!(
+            "{csv_name}: written back, the rows differ from the file (edited by hand, or from another aeps-cli version?)"
+        );
     }
     if summary_text(&folder.summary()?)? != sum_text {
-        bail!("{}: does not match the rows of {csv_name} (edited by hand, or from another aeps-cli version?)", sum_path.display());
+        bail!(
+            "{}: does not match the rows of {csv_name} (edited by hand, or from another aeps-cli version?)",
+            sum_path.display()
+        );
     }
     Ok(folder)
 }
@@ -407,33 +568,79 @@ fn check_shards(folders: Vec<RunFolder>) -> Result<BTreeMap<u64, RunFolder>> {
         let h = &f.header;
         let d = f.dir.display();
         if h.partial {
-            bail!("shard {d} ({}/{}) is partial: {} of {} missions finished; finish it (rerun that shard) before merging", h.shard.0, h.shard.1, h.missions_done, h.missions_planned);
+            bail!(
+                "shard {d} ({}/{}) is partial: {} of {} missions finished; finish it (rerun that shard) before merging",
+                h.shard.0,
+                h.shard.1,
+                h.missions_done,
+                h.missions_planned
+            );
         }
-        let differ = |what: &str, a: String, b: String| anyhow!("shards of different runs: {f0} has {what} {a}, {d} has {b}");
+        let differ = |what: &str, a: String, b: String| {
+            anyhow!("shards of different runs: {f0} has {what} {a}, {d} has {b}")
+        };
         if h.scenario != h0.scenario {
-            return Err(differ("scenario", format!("{:?}", h0.scenario), format!("{:?}", h.scenario)));
+            return Err(differ(
+                "scenario",
+                format!("{:?}", h0.scenario),
+                format!("{:?}", h.scenario),
+            ));
         }
         if h.master_seed != h0.master_seed {
-            return Err(differ("master seed", h0.master_seed.to_string(), h.master_seed.to_string()));
+            return Err(differ(
+                "master seed",
+                h0.master_seed.to_string(),
+                h.master_seed.to_string(),
+            ));
         }
         if h.shard.1 != h0.shard.1 {
-            return Err(differ("shard count N", h0.shard.1.to_string(), h.shard.1.to_string()));
+            return Err(differ(
+                "shard count N",
+                h0.shard.1.to_string(),
+                h.shard.1.to_string(),
+            ));
         }
         if h.trials_requested != h0.trials_requested {
-            return Err(differ("trials", h0.trials_requested.to_string(), h.trials_requested.to_string()));
+            return Err(differ(
+                "trials",
+                h0.trials_requested.to_string(),
+                h.trials_requested.to_string(),
+            ));
         }
         if h.cases != h0.cases {
             let names = |c: &[Case]| c.iter().map(|c| c.name()).collect::<Vec<_>>().join("+");
             return Err(differ("cases", names(&h0.cases), names(&h.cases)));
         }
         if h.ablation != h0.ablation {
-            return Err(differ("ablation", format!("{:?}", h0.ablation), format!("{:?}", h.ablation)));
+            return Err(differ(
+                "ablation",
+                format!("{:?}", h0.ablation),
+                format!("{:?}", h.ablation),
+            ));
         }
         if h.predictor != h0.predictor {
-            return Err(differ("predictor", h0.predictor.clone(), h.predictor.clone()));
+            return Err(differ(
+                "predictor",
+                h0.predictor.clone(),
+                h.predictor.clone(),
+            ));
         }
         if f.has_mcap() != first.has_mcap() && !f.rows.is_empty() && !first.rows.is_empty() {
-            return Err(differ("MCAP logs", if first.has_mcap() { "on" } else { "off (--no-mcap)" }.into(), if f.has_mcap() { "on" } else { "off (--no-mcap)" }.into()));
+            return Err(differ(
+                "MCAP logs",
+                if first.has_mcap() {
+                    "on"
+                } else {
+                    "off (--no-mcap)"
+                }
+                .into(),
+                if f.has_mcap() {
+                    "on"
+                } else {
+                    "off (--no-mcap)"
+                }
+                .into(),
+            ));
         }
     }
     let n = h0.shard.1;
@@ -441,13 +648,29 @@ fn check_shards(folders: Vec<RunFolder>) -> Result<BTreeMap<u64, RunFolder>> {
     for f in folders {
         let k = f.header.shard.0;
         if let Some(prev) = by_k.get(&k) {
-            bail!("shard {k}/{n} given twice: {} and {}", prev.dir.display(), f.dir.display());
+            bail!(
+                "shard {k}/{n} given twice: {} and {}",
+                prev.dir.display(),
+                f.dir.display()
+            );
         }
         by_k.insert(k, f);
     }
-    let missing: Vec<String> = (1..=n).filter(|k| !by_k.contains_key(k)).map(|k| format!("{k}/{n}")).collect();
+    let missing: Vec<String> = (1..=n)
+        .filter(|k| !by_k.contains_key(k))
+        .map(|k| format!("{k}/{n}"))
+        .collect();
     if !missing.is_empty() {
-        bail!("missing shard{} {} of {} (have {})", if missing.len() > 1 { "s" } else { "" }, missing.join(", "), h0.scenario, by_k.keys().map(|k| format!("{k}/{n}")).collect::<Vec<_>>().join(", "));
+        bail!(
+            "missing shard{} {} of {} (have {})",
+            if missing.len() > 1 { "s" } else { "" },
+            missing.join(", "),
+            h0.scenario,
+            by_k.keys()
+                .map(|k| format!("{k}/{n}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
     }
     Ok(by_k)
 }
@@ -459,7 +682,8 @@ fn link_or_copy(from: &Path, to: &Path) -> Result<bool> {
     if std::fs::hard_link(from, to).is_ok() {
         return Ok(true);
     }
-    std::fs::copy(from, to).with_context(|| format!("cannot copy {} to {}", from.display(), to.display()))?;
+    std::fs::copy(from, to)
+        .with_context(|| format!("cannot copy {} to {}", from.display(), to.display()))?;
     Ok(false)
 }
 
@@ -467,9 +691,15 @@ fn link_or_copy(from: &Path, to: &Path) -> Result<bool> {
 /// run writes them, the MCAP logs hard-linked or copied, and a run.json naming the
 /// shards (not reproducible, like any run.json).
 pub fn merge(opts: &MergeOptions) -> Result<MergeOutcome> {
-    let folders = opts.shards.iter().map(|d| read_run_folder(d).with_context(|| format!("shard {}", d.display()))).collect::<Result<Vec<_>>>()?;
+    let folders = opts
+        .shards
+        .iter()
+        .map(|d| read_run_folder(d).with_context(|| format!("shard {}", d.display())))
+        .collect::<Result<Vec<_>>>()?;
     let by_k = check_shards(folders)?;
-    let Some(first) = by_k.values().next() else { bail!("no shard folders given") };
+    let Some(first) = by_k.values().next() else {
+        bail!("no shard folders given")
+    };
     let mut header = first.header.clone();
     let mcap = by_k.values().any(RunFolder::has_mcap);
 
@@ -477,16 +707,27 @@ pub fn merge(opts: &MergeOptions) -> Result<MergeOutcome> {
     for f in by_k.values() {
         rows.extend(f.rows.iter().map(|(k, r)| (*k, r.clone())));
     }
-    let planned = usize::try_from(header.trials_requested).unwrap_or(usize::MAX).saturating_mul(header.cases.len());
+    let planned = usize::try_from(header.trials_requested)
+        .unwrap_or(usize::MAX)
+        .saturating_mul(header.cases.len());
     if rows.len() != planned {
-        bail!("the shards hold {} missions, an unsharded run of {} trials x {} cases holds {planned}", rows.len(), header.trials_requested, header.cases.len());
+        bail!(
+            "the shards hold {} missions, an unsharded run of {} trials x {} cases holds {planned}",
+            rows.len(),
+            header.trials_requested,
+            header.cases.len()
+        );
     }
     let mut sources = Vec::new();
     for f in by_k.values() {
         for r in f.rows.values().filter(|r| !r.mcap.is_empty()) {
             let src = f.dir.join(&r.mcap);
             if !src.is_file() {
-                bail!("shard {}: {} (listed in its trials.csv) is missing", f.dir.display(), src.display());
+                bail!(
+                    "shard {}: {} (listed in its trials.csv) is missing",
+                    f.dir.display(),
+                    src.display()
+                );
             }
             sources.push((src, r.mcap.clone()));
         }
@@ -495,7 +736,8 @@ pub fn merge(opts: &MergeOptions) -> Result<MergeOutcome> {
     prepare_out(&opts.out, opts.force, &opts.shards)?;
     let (mut mcap_linked, mut mcap_copied) = (0, 0);
     if mcap {
-        std::fs::create_dir_all(opts.out.join("mcap")).with_context(|| format!("cannot create {}/mcap", opts.out.display()))?;
+        std::fs::create_dir_all(opts.out.join("mcap"))
+            .with_context(|| format!("cannot create {}/mcap", opts.out.display()))?;
         for (src, rel) in &sources {
             if link_or_copy(src, &opts.out.join(rel))? {
                 mcap_linked += 1;
@@ -505,15 +747,25 @@ pub fn merge(opts: &MergeOptions) -> Result<MergeOutcome> {
         }
     }
 
-    // MUTANT header.shard = (1, 1);
+    header.shard = (1, 1);
     header.missions_done = rows.len();
     header.missions_planned = planned;
     header.partial = false;
-    let merged = RunFolder { dir: opts.out.clone(), header, rows };
+    let merged = RunFolder {
+        dir: opts.out.clone(),
+        header,
+        rows,
+    };
     let (sc, run_opts) = stand_in(&merged.header, mcap)?;
     let summary = merged.summary()?;
-    write_atomic(&opts.out.join("summary.json"), summary_text(&summary)?.as_bytes())?;
-    write_atomic(&opts.out.join("trials.csv"), trials_csv(&sc, &run_opts, &merged.results()).as_bytes())?;
+    write_atomic(
+        &opts.out.join("summary.json"),
+        summary_text(&summary)?.as_bytes(),
+    )?;
+    write_atomic(
+        &opts.out.join("trials.csv"),
+        trials_csv(&sc, &run_opts, &merged.results()).as_bytes(),
+    )?;
     let run_json = serde_json::json!({
         "version": env!("CARGO_PKG_VERSION"),
         "merged_from": by_k.values().map(|f| serde_json::json!({
@@ -525,21 +777,39 @@ pub fn merge(opts: &MergeOptions) -> Result<MergeOutcome> {
         "mcap_linked": mcap_linked,
         "mcap_copied": mcap_copied,
     });
-    write_atomic(&opts.out.join("run.json"), serde_json::to_string_pretty(&run_json)?.as_bytes())?;
-    Ok(MergeOutcome { summary, mcap_linked, mcap_copied })
+    write_atomic(
+        &opts.out.join("run.json"),
+        serde_json::to_string_pretty(&run_json)?.as_bytes(),
+    )?;
+    Ok(MergeOutcome {
+        summary,
+        mcap_linked,
+        mcap_copied,
+    })
 }
 
 fn prepare_out(out: &Path, force: bool, shards: &[PathBuf]) -> Result<()> {
     if out.exists() {
-        let canon = out.canonicalize().with_context(|| format!("cannot read {}", out.display()))?;
+        let canon = out
+            .canonicalize()
+            .with_context(|| format!("cannot read {}", out.display()))?;
         for s in shards {
             if s.canonicalize().is_ok_and(|c| c == canon) {
-                bail!("output folder {} is one of the shards; choose another folder", out.display());
+                bail!(
+                    "output folder {} is one of the shards; choose another folder",
+                    out.display()
+                );
             }
         }
-        let non_empty = std::fs::read_dir(out).with_context(|| format!("cannot read {}", out.display()))?.next().is_some();
+        let non_empty = std::fs::read_dir(out)
+            .with_context(|| format!("cannot read {}", out.display()))?
+            .next()
+            .is_some();
         if non_empty && !force {
-            bail!("output folder {} is not empty: pass --force to overwrite it, or choose another", out.display());
+            bail!(
+                "output folder {} is not empty: pass --force to overwrite it, or choose another",
+                out.display()
+            );
         }
     }
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))
@@ -553,8 +823,17 @@ mod tests {
     fn csv_quotes_commas_and_newlines() {
         let recs = parse_csv("a,b,c\n1,\"x, \"\"y\"\"\nz\",\n2,,last\r\n", "t.csv").unwrap();
         assert_eq!(recs.len(), 3);
-        assert_eq!(recs[1], (2, vec!["1".to_string(), "x, \"y\"\nz".to_string(), String::new()]));
-        assert_eq!(recs[2], (4, vec!["2".to_string(), String::new(), "last".to_string()]));
+        assert_eq!(
+            recs[1],
+            (
+                2,
+                vec!["1".to_string(), "x, \"y\"\nz".to_string(), String::new()]
+            )
+        );
+        assert_eq!(
+            recs[2],
+            (4, vec!["2".to_string(), String::new(), "last".to_string()])
+        );
         assert!(parse_csv("a,\"open\n", "t.csv").is_err());
         assert!(parse_csv("a,b\"c\n", "t.csv").is_err());
     }
@@ -568,7 +847,86 @@ mod tests {
 
     #[test]
     fn bad_header_is_refused() {
-        let e = parse_trials_csv("trial,seed\n", "t.csv").unwrap_err().to_string();
+        let e = parse_trials_csv("trial,seed\n", "t.csv")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("header"), "{e}");
+    }
+
+    /// A row with every awkward value the writer can produce reads back into a result
+    /// that is written back to the very same text.
+    #[test]
+    fn awkward_row_round_trips_through_trials_csv() {
+        let awkward = [
+            ("unmet_energy_j", "1.4221100030908914e-9"),
+            ("energy_capacitor_j", "-0.0"),
+            ("curvature_var", "1e+16"),
+            ("power_mean_w", "92.11156832561642"),
+            ("predictor_mae_w", ""),
+        ];
+        // Other numeric cells are whole numbers: an integer column keeps them, a float
+        // column is written back as `N.0`; the second round must then be exact.
+        let row: Vec<String> = CSV_COLUMNS
+            .iter()
+            .enumerate()
+            .map(|(i, c)| match *c {
+                "trial" => "3".into(),
+                "seed" => u64::MAX.to_string(),
+                "case" => "aeps".into(),
+                "outcome" => "collision".into(),
+                "detail" => "\"hit \"\"vehicle 2\"\", at 3 m\nsecond line\"".into(),
+                "mcap" => "mcap/trial-00003-aeps.mcap".into(),
+                "ablation" => "none".into(),
+                "scenario" => "low".into(),
+                c => awkward
+                    .iter()
+                    .find(|(k, _)| *k == c)
+                    .map_or_else(|| i.to_string(), |(_, v)| v.to_string()),
+            })
+            .collect();
+        let header = RunHeader {
+            schema_version: SUMMARY_SCHEMA_VERSION,
+            scenario: "low".into(),
+            master_seed: 1,
+            trials_requested: 4,
+            shard: (1, 1),
+            missions_done: 1,
+            missions_planned: 8,
+            partial: true,
+            ablation: Ablation::None,
+            predictor: "physics".into(),
+            cases: vec![Case::Normal, Case::Aeps],
+        };
+        let (sc, opts) = stand_in(&header, true).unwrap();
+        let round = |text: &str| {
+            let rows = parse_trials_csv(text, "t.csv").unwrap();
+            let results: BTreeMap<(u64, Case), MissionResult> = rows
+                .iter()
+                .map(|t| ((t.result.trial, t.result.case), t.result.clone()))
+                .collect();
+            (rows, trials_csv(&sc, &opts, &results))
+        };
+        let (rows, once) = round(&format!("{}\n{}\n", CSV_COLUMNS.join(","), row.join(",")));
+        let r = &rows[0].result;
+        assert_eq!(r.detail, "hit \"vehicle 2\", at 3 m\nsecond line");
+        assert_eq!((r.trial, r.seed, r.case), (3, u64::MAX, Case::Aeps));
+        assert!(
+            r.predictor_mae_w.is_nan()
+                && r.energy_capacitor_j == 0.0
+                && r.energy_capacitor_j.is_sign_negative()
+        );
+        assert_eq!(
+            r.unmet_energy_j.to_bits(),
+            1.4221100030908914e-9f64.to_bits()
+        );
+        for (_, v) in &awkward[..4] {
+            assert!(
+                once.contains(&format!(",{v},")),
+                "{v} written back as is: {once}"
+            );
+        }
+        assert!(once.contains(",\"hit \"\"vehicle 2\"\", at 3 m\nsecond line\","));
+        let (_, twice) = round(&once);
+        assert_eq!(twice, once);
     }
 }

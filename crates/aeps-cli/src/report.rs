@@ -110,25 +110,40 @@ struct PowerMessage {
 /// Read the `/power` topic of an MCAP file written by [`crate::mcap_log::McapLogger`],
 /// CRCs checked.
 pub fn read_power_series(path: &Path) -> Result<PowerSeries> {
-    let mut file = std::fs::File::open(path).with_context(|| format!("cannot open {}", path.display()))?;
-    let mut reader = LinearReader::new_with_options(LinearReaderOptions::default().with_validate_chunk_crcs(true).with_validate_data_section_crc(true));
+    let mut file =
+        std::fs::File::open(path).with_context(|| format!("cannot open {}", path.display()))?;
+    let mut reader = LinearReader::new_with_options(
+        LinearReaderOptions::default()
+            .with_validate_chunk_crcs(true)
+            .with_validate_data_section_crc(true),
+    );
     let mut power_channels = Vec::new();
     let mut messages: Vec<(u64, PowerMessage)> = Vec::new();
     while let Some(event) = reader.next_event() {
         match event.with_context(|| format!("{}: not a readable MCAP file", path.display()))? {
             LinearReadEvent::ReadRequest(need) => {
-                let n = file.read(reader.insert(need)).with_context(|| format!("cannot read {}", path.display()))?;
+                let n = file
+                    .read(reader.insert(need))
+                    .with_context(|| format!("cannot read {}", path.display()))?;
                 reader.notify_read(n);
             }
-            LinearReadEvent::Record { opcode, data } => match mcap::parse_record(opcode, data).with_context(|| format!("{}: bad record", path.display()))? {
+            LinearReadEvent::Record { opcode, data } => match mcap::parse_record(opcode, data)
+                .with_context(|| format!("{}: bad record", path.display()))?
+            {
                 Record::Channel(c) if c.topic == TOPIC_POWER => {
                     if c.message_encoding != "json" {
-                        bail!("{}: {TOPIC_POWER} is {} encoded, expected json", path.display(), c.message_encoding);
+                        bail!(
+                            "{}: {TOPIC_POWER} is {} encoded, expected json",
+                            path.display(),
+                            c.message_encoding
+                        );
                     }
                     power_channels.push(c.id);
                 }
                 Record::Message { header, data } if power_channels.contains(&header.channel_id) => {
-                    let m: PowerMessage = serde_json::from_slice(&data).with_context(|| format!("{}: bad {TOPIC_POWER} message", path.display()))?;
+                    let m: PowerMessage = serde_json::from_slice(&data).with_context(|| {
+                        format!("{}: bad {TOPIC_POWER} message", path.display())
+                    })?;
                     messages.push((header.log_time, m));
                 }
                 _ => {}
@@ -163,8 +178,15 @@ pub fn mission_id(trial: u64, case: Case) -> String {
 
 /// Parse a mission name: `trial-00000-aeps`, also with `mcap/` and `.mcap` around it.
 pub fn parse_mission_id(s: &str) -> Result<(u64, Case)> {
-    let bare = s.trim().trim_start_matches("mcap/").trim_end_matches(".mcap");
-    let bad = || anyhow!("--missions: {s:?} is not a mission name like trial-00000-aeps or trial-00003-normal");
+    let bare = s
+        .trim()
+        .trim_start_matches("mcap/")
+        .trim_end_matches(".mcap");
+    let bad = || {
+        anyhow!(
+            "--missions: {s:?} is not a mission name like trial-00000-aeps or trial-00003-normal"
+        )
+    };
     let rest = bare.strip_prefix("trial-").ok_or_else(bad)?;
     let (num, case) = rest.split_once('-').ok_or_else(bad)?;
     let trial: u64 = num.parse().map_err(|_| bad())?;
@@ -190,9 +212,23 @@ fn select_missions(folder: &RunFolder, asked: &[String]) -> Result<Vec<(u64, Cas
     for s in asked {
         let key = parse_mission_id(s)?;
         if !folder.rows.contains_key(&key) {
-            let have: Vec<String> = folder.rows.keys().take(6).map(|(t, c)| mission_id(*t, *c)).collect();
-            let more = if folder.rows.len() > have.len() { ", ..." } else { "" };
-            bail!("--missions: {} is not in {}/trials.csv (missions there: {}{more})", mission_id(key.0, key.1), folder.dir.display(), have.join(", "));
+            let have: Vec<String> = folder
+                .rows
+                .keys()
+                .take(6)
+                .map(|(t, c)| mission_id(*t, *c))
+                .collect();
+            let more = if folder.rows.len() > have.len() {
+                ", ..."
+            } else {
+                ""
+            };
+            bail!(
+                "--missions: {} is not in {}/trials.csv (missions there: {}{more})",
+                mission_id(key.0, key.1),
+                folder.dir.display(),
+                have.join(", ")
+            );
         }
         if !out.contains(&key) {
             out.push(key);
@@ -206,8 +242,13 @@ fn select_missions(folder: &RunFolder, asked: &[String]) -> Result<Vec<(u64, Cas
 
 fn register_font() -> Result<()> {
     static DONE: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
-    let ok = *DONE.get_or_init(|| plotters::style::register_font(FAMILY, FontStyle::Normal, FONT).is_ok());
-    if ok { Ok(()) } else { bail!("the embedded plot font does not load") }
+    let ok = *DONE
+        .get_or_init(|| plotters::style::register_font(FAMILY, FontStyle::Normal, FONT).is_ok());
+    if ok {
+        Ok(())
+    } else {
+        bail!("the embedded plot font does not load")
+    }
 }
 
 const C_LOAD: RGBColor = RGBColor(0, 0, 0);
@@ -230,7 +271,11 @@ type DrawResult = std::result::Result<(), String>;
 /// A tick label: at most three decimals, trailing zeros dropped, never `-0`.
 fn tick(v: &f64) -> String {
     let t = format!("{v:.3}");
-    let t = if t.contains('.') { t.trim_end_matches('0').trim_end_matches('.').to_string() } else { t };
+    let t = if t.contains('.') {
+        t.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        t
+    };
     if t == "-0" { "0".into() } else { t }
 }
 
@@ -282,7 +327,11 @@ fn finite_runs(t: &[f64], y: &[f64]) -> Vec<Vec<(f64, f64)>> {
     runs
 }
 
-type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>>;
+type Chart<'a, DB> = ChartContext<
+    'a,
+    DB,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;
 
 /// Draw `(t, y)` as lines, broken where a value is not finite. Keep `width` at 1 for
 /// dense series: plotters joins wider polylines with unbounded miters, which spike
@@ -296,9 +345,13 @@ fn draw_lines<'a, DB: DrawingBackend + 'a>(
     label: &str,
 ) -> DrawResult {
     for (i, run) in finite_runs(t, y).into_iter().enumerate() {
-        let s = chart.draw_series(LineSeries::new(run, color.stroke_width(width))).map_err(err)?;
+        let s = chart
+            .draw_series(LineSeries::new(run, color.stroke_width(width)))
+            .map_err(err)?;
         if i == 0 {
-            s.label(label).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], color.stroke_width(3)));
+            s.label(label).legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 24, y)], color.stroke_width(3))
+            });
         }
     }
     Ok(())
@@ -316,7 +369,13 @@ fn legend<'a, DB: DrawingBackend + 'a>(chart: &mut Chart<'a, DB>) -> DrawResult 
 }
 
 fn describe(r: &MissionResult) -> String {
-    let mut s = format!("trial {}, {} case: {}, {:.1} s", r.trial, r.case.name(), r.outcome.name(), r.duration_s);
+    let mut s = format!(
+        "trial {}, {} case: {}, {:.1} s",
+        r.trial,
+        r.case.name(),
+        r.outcome.name(),
+        r.duration_s
+    );
     if r.outcome != Outcome::Success && !r.detail.is_empty() {
         let d: String = r.detail.chars().take(60).collect();
         s.push_str(&format!(" ({d})"));
@@ -335,24 +394,66 @@ impl Figure for PowerFigure<'_> {
     }
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult {
         let s = self.s;
-        let t_end = s.t_s.last().copied().filter(|t| t.is_finite() && *t > 0.0).unwrap_or(1.0);
+        let t_end = s
+            .t_s
+            .last()
+            .copied()
+            .filter(|t| t.is_finite() && *t > 0.0)
+            .unwrap_or(1.0);
         let (top, bottom) = root.split_vertically(540);
-        let y = span([&s.load_w[..], &s.fuel_cell_w, &s.battery_w, &s.capacitor_w, &s.unmet_w], (0.0, 1.0));
+        let y = span(
+            [
+                &s.load_w[..],
+                &s.fuel_cell_w,
+                &s.battery_w,
+                &s.capacitor_w,
+                &s.unmet_w,
+            ],
+            (0.0, 1.0),
+        );
         let mut c = ChartBuilder::on(&top)
-            .caption(format!("Power by source: {}", describe(self.result)), (FAMILY, 22))
+            .caption(
+                format!("Power by source: {}", describe(self.result)),
+                (FAMILY, 22),
+            )
             .margin(12)
             .x_label_area_size(30)
             .y_label_area_size(70)
             .build_cartesian_2d(0.0..t_end, y.0..y.1)
             .map_err(err)?;
-        c.configure_mesh().y_desc("power at the bus (W)").label_style((FAMILY, 14))
+        c.configure_mesh()
+            .y_desc("power at the bus (W)")
+            .label_style((FAMILY, 14))
             .x_label_formatter(&tick)
-            .y_label_formatter(&tick).axis_desc_style((FAMILY, 16)).light_line_style(WHITE.mix(0.0)).bold_line_style(C_GRID.mix(0.2)).draw().map_err(err)?;
-        c.draw_series(LineSeries::new([(0.0, 0.0), (t_end, 0.0)], C_GRID.stroke_width(1))).map_err(err)?;
+            .y_label_formatter(&tick)
+            .axis_desc_style((FAMILY, 16))
+            .light_line_style(WHITE.mix(0.0))
+            .bold_line_style(C_GRID.mix(0.2))
+            .draw()
+            .map_err(err)?;
+        c.draw_series(LineSeries::new(
+            [(0.0, 0.0), (t_end, 0.0)],
+            C_GRID.stroke_width(1),
+        ))
+        .map_err(err)?;
         draw_lines(&mut c, &s.t_s, &s.load_w, C_LOAD, 1, "load")?;
         draw_lines(&mut c, &s.t_s, &s.fuel_cell_w, C_FUEL_CELL, 1, "fuel cell")?;
-        draw_lines(&mut c, &s.t_s, &s.battery_w, C_BATTERY, 1, "battery (< 0 charging)")?;
-        draw_lines(&mut c, &s.t_s, &s.capacitor_w, C_CAPACITOR, 1, "capacitor (< 0 charging)")?;
+        draw_lines(
+            &mut c,
+            &s.t_s,
+            &s.battery_w,
+            C_BATTERY,
+            1,
+            "battery (< 0 charging)",
+        )?;
+        draw_lines(
+            &mut c,
+            &s.t_s,
+            &s.capacitor_w,
+            C_CAPACITOR,
+            1,
+            "capacitor (< 0 charging)",
+        )?;
         draw_lines(&mut c, &s.t_s, &s.unmet_w, C_UNMET, 1, "unmet load")?;
         legend(&mut c)?;
         let mut c = ChartBuilder::on(&bottom)
@@ -372,7 +473,14 @@ impl Figure for PowerFigure<'_> {
             .bold_line_style(C_GRID.mix(0.2))
             .draw()
             .map_err(err)?;
-        draw_lines(&mut c, &s.t_s, &s.capacitor_soc, C_CAPACITOR, 1, "capacitor SOC")?;
+        draw_lines(
+            &mut c,
+            &s.t_s,
+            &s.capacitor_soc,
+            C_CAPACITOR,
+            1,
+            "capacitor SOC",
+        )?;
         draw_lines(&mut c, &s.t_s, &s.battery_soc, C_BATTERY, 1, "battery SOC")?;
         legend(&mut c)
     }
@@ -401,23 +509,54 @@ impl Figure for PredictorFigure<'_> {
     }
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult {
         let s = self.s;
-        let t_end = s.t_s.last().copied().filter(|t| t.is_finite() && *t > 0.0).unwrap_or(1.0);
+        let t_end = s
+            .t_s
+            .last()
+            .copied()
+            .filter(|t| t.is_finite() && *t > 0.0)
+            .unwrap_or(1.0);
         let (m, n) = mae(s);
-        let error: Vec<f64> = s.predicted_w.iter().zip(&s.load_w).map(|(p, l)| p - l).collect();
+        let error: Vec<f64> = s
+            .predicted_w
+            .iter()
+            .zip(&s.load_w)
+            .map(|(p, l)| p - l)
+            .collect();
         let (top, bottom) = root.split_vertically(480);
         let y = span([&s.load_w[..], &s.predicted_w], (0.0, 1.0));
         let mut c = ChartBuilder::on(&top)
-            .caption(format!("Predicted vs flown: {}; MAE {m:.2} W ({n} logged samples; {:.2} W every step)", describe(self.result), self.result.predictor_mae_w), (FAMILY, 18))
+            .caption(
+                format!(
+                    "Predicted vs flown: {}; MAE {m:.2} W ({n} logged samples; {:.2} W every step)",
+                    describe(self.result),
+                    self.result.predictor_mae_w
+                ),
+                (FAMILY, 18),
+            )
             .margin(12)
             .x_label_area_size(30)
             .y_label_area_size(70)
             .build_cartesian_2d(0.0..t_end, y.0..y.1)
             .map_err(err)?;
-        c.configure_mesh().y_desc("power (W)").label_style((FAMILY, 14))
+        c.configure_mesh()
+            .y_desc("power (W)")
+            .label_style((FAMILY, 14))
             .x_label_formatter(&tick)
-            .y_label_formatter(&tick).axis_desc_style((FAMILY, 16)).light_line_style(WHITE.mix(0.0)).bold_line_style(C_GRID.mix(0.2)).draw().map_err(err)?;
+            .y_label_formatter(&tick)
+            .axis_desc_style((FAMILY, 16))
+            .light_line_style(WHITE.mix(0.0))
+            .bold_line_style(C_GRID.mix(0.2))
+            .draw()
+            .map_err(err)?;
         draw_lines(&mut c, &s.t_s, &s.load_w, C_LOAD, 1, "flown (load_w)")?;
-        draw_lines(&mut c, &s.t_s, &s.predicted_w, C_PREDICTED, 1, "predicted (predicted_w)")?;
+        draw_lines(
+            &mut c,
+            &s.t_s,
+            &s.predicted_w,
+            C_PREDICTED,
+            1,
+            "predicted (predicted_w)",
+        )?;
         legend(&mut c)?;
         let e = span([&error[..]], (-1.0, 1.0));
         let mut c = ChartBuilder::on(&bottom)
@@ -437,7 +576,11 @@ impl Figure for PredictorFigure<'_> {
             .bold_line_style(C_GRID.mix(0.2))
             .draw()
             .map_err(err)?;
-        c.draw_series(LineSeries::new([(0.0, 0.0), (t_end, 0.0)], C_GRID.stroke_width(1))).map_err(err)?;
+        c.draw_series(LineSeries::new(
+            [(0.0, 0.0), (t_end, 0.0)],
+            C_GRID.stroke_width(1),
+        ))
+        .map_err(err)?;
         draw_lines(&mut c, &s.t_s, &error, C_UNMET, 1, "error")?;
         legend(&mut c)
     }
@@ -457,9 +600,19 @@ impl Figure for ScatterFigure {
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult {
         let xs: Vec<f64> = self.points.iter().flat_map(|(a, b)| [*a, *b]).collect();
         let r = span([&xs[..]], (0.0, 1.0));
-        let shown = if self.points.len() < self.samples { format!(", {} shown", self.points.len()) } else { String::new() };
+        let shown = if self.points.len() < self.samples {
+            format!(", {} shown", self.points.len())
+        } else {
+            String::new()
+        };
         let mut c = ChartBuilder::on(root)
-            .caption(format!("Predicted vs flown, {} AEPS missions: {} samples{shown}, MAE {:.2} W", self.missions, self.samples, self.mae_w), (FAMILY, 18))
+            .caption(
+                format!(
+                    "Predicted vs flown, {} AEPS missions: {} samples{shown}, MAE {:.2} W",
+                    self.missions, self.samples, self.mae_w
+                ),
+                (FAMILY, 18),
+            )
             .margin(14)
             .x_label_area_size(45)
             .y_label_area_size(70)
@@ -476,11 +629,19 @@ impl Figure for ScatterFigure {
             .bold_line_style(C_GRID.mix(0.2))
             .draw()
             .map_err(err)?;
-        c.draw_series(self.points.iter().map(|p| Circle::new(*p, 2, C_PREDICTED.mix(0.35).filled()))).map_err(err)?;
-        c.draw_series(LineSeries::new([(r.0, r.0), (r.1, r.1)], C_LOAD.stroke_width(1)))
-            .map_err(err)?
-            .label("predicted = flown")
-            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], C_LOAD.stroke_width(2)));
+        c.draw_series(
+            self.points
+                .iter()
+                .map(|p| Circle::new(*p, 2, C_PREDICTED.mix(0.35).filled())),
+        )
+        .map_err(err)?;
+        c.draw_series(LineSeries::new(
+            [(r.0, r.0), (r.1, r.1)],
+            C_LOAD.stroke_width(1),
+        ))
+        .map_err(err)?
+        .label("predicted = flown")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], C_LOAD.stroke_width(2)));
         legend(&mut c)
     }
 }
@@ -509,9 +670,22 @@ impl Figure for DistFigure {
     }
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult {
         let n = self.strips.len();
-        let vals: Vec<f64> = self.strips.iter().flat_map(|s| s.points.iter().map(|p| p.1).chain([s.est.ci_low, s.est.ci_high])).collect();
+        let vals: Vec<f64> = self
+            .strips
+            .iter()
+            .flat_map(|s| {
+                s.points
+                    .iter()
+                    .map(|p| p.1)
+                    .chain([s.est.ci_low, s.est.ci_high])
+            })
+            .collect();
         let y = span([&vals[..]], (0.0, 1.0));
-        let names: Vec<String> = self.strips.iter().map(|s| format!("{} (n = {})", s.case.name(), s.points.len())).collect();
+        let names: Vec<String> = self
+            .strips
+            .iter()
+            .map(|s| format!("{} (n = {})", s.case.name(), s.points.len()))
+            .collect();
         let mut c = ChartBuilder::on(root)
             .caption(format!("{} per case: dots are missions (hollow: not a success), bar the mean with its 95 % interval", self.label), (FAMILY, 16))
             .margin(14)
@@ -523,7 +697,13 @@ impl Figure for DistFigure {
             .y_desc(self.label)
             // n + 1 labels over a width of n: the axis picks the integers, one per case.
             .x_labels(n + 1)
-            .x_label_formatter(&|x| if (x - x.round()).abs() < 1e-6 && *x >= -1e-6 { names.get(x.round() as usize).cloned().unwrap_or_default() } else { String::new() })
+            .x_label_formatter(&|x| {
+                if (x - x.round()).abs() < 1e-6 && *x >= -1e-6 {
+                    names.get(x.round() as usize).cloned().unwrap_or_default()
+                } else {
+                    String::new()
+                }
+            })
             .label_style((FAMILY, 15))
             .y_label_formatter(&tick)
             .axis_desc_style((FAMILY, 16))
@@ -536,17 +716,33 @@ impl Figure for DistFigure {
             let x0 = i as f64;
             let col = case_color(s.case);
             c.draw_series(s.points.iter().map(|(t, v, ok)| {
-                let style = if *ok { col.mix(0.7).filled() } else { col.stroke_width(2) };
+                let style = if *ok {
+                    col.mix(0.7).filled()
+                } else {
+                    col.stroke_width(2)
+                };
                 Circle::new((x0 + jitter(*t), *v), 5, style)
             }))
             .map_err(err)?;
             if s.est.mean.is_finite() {
-                c.draw_series(LineSeries::new([(x0 - 0.3, s.est.mean), (x0 + 0.3, s.est.mean)], C_LOAD.stroke_width(3))).map_err(err)?;
+                c.draw_series(LineSeries::new(
+                    [(x0 - 0.3, s.est.mean), (x0 + 0.3, s.est.mean)],
+                    C_LOAD.stroke_width(3),
+                ))
+                .map_err(err)?;
             }
             if s.est.ci_low.is_finite() && s.est.ci_high.is_finite() {
-                c.draw_series(LineSeries::new([(x0 + 0.3, s.est.ci_low), (x0 + 0.3, s.est.ci_high)], C_LOAD.stroke_width(2))).map_err(err)?;
+                c.draw_series(LineSeries::new(
+                    [(x0 + 0.3, s.est.ci_low), (x0 + 0.3, s.est.ci_high)],
+                    C_LOAD.stroke_width(2),
+                ))
+                .map_err(err)?;
                 for yv in [s.est.ci_low, s.est.ci_high] {
-                    c.draw_series(LineSeries::new([(x0 + 0.26, yv), (x0 + 0.34, yv)], C_LOAD.stroke_width(2))).map_err(err)?;
+                    c.draw_series(LineSeries::new(
+                        [(x0 + 0.26, yv), (x0 + 0.34, yv)],
+                        C_LOAD.stroke_width(2),
+                    ))
+                    .map_err(err)?;
                 }
             }
         }
@@ -580,8 +776,13 @@ fn render(dir: &Path, stem: &str, caption: String, fig: &impl Figure) -> Result<
     }
     let png = std::fs::read(&tmp).with_context(|| format!("cannot read {}", tmp.display()))?;
     let path = dir.join(format!("{stem}.png"));
-    std::fs::rename(&tmp, &path).with_context(|| format!("cannot rename {} to {}", tmp.display(), path.display()))?;
-    Ok(Rendered { stem: stem.to_string(), png, caption })
+    std::fs::rename(&tmp, &path)
+        .with_context(|| format!("cannot rename {} to {}", tmp.display(), path.display()))?;
+    Ok(Rendered {
+        stem: stem.to_string(),
+        png,
+        caption,
+    })
 }
 
 // ---------------------------------------------------------------------------------
@@ -593,7 +794,11 @@ pub fn base64(bytes: &[u8]) -> String {
     const A: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
     let mut out = String::with_capacity(bytes.len().div_ceil(3) * 4);
     for chunk in bytes.chunks(3) {
-        let b = [chunk[0], chunk.get(1).copied().unwrap_or(0), chunk.get(2).copied().unwrap_or(0)];
+        let b = [
+            chunk[0],
+            chunk.get(1).copied().unwrap_or(0),
+            chunk.get(2).copied().unwrap_or(0),
+        ];
         let n = (u32::from(b[0]) << 16) | (u32::from(b[1]) << 8) | u32::from(b[2]);
         for i in 0..4 {
             if i <= chunk.len() {
@@ -624,12 +829,20 @@ pub fn html_escape(s: &str) -> String {
 }
 
 fn pct(x: f64) -> String {
-    if x.is_finite() { format!("{:+.1} %", 100.0 * x) } else { "n/a".into() }
+    if x.is_finite() {
+        format!("{:+.1} %", 100.0 * x)
+    } else {
+        "n/a".into()
+    }
 }
 
 /// A number for the table: three decimals, or three significant digits when tiny.
 fn num(x: f64) -> String {
-    if x != 0.0 && x.abs() < 5e-4 { format!("{x:.2e}") } else { format!("{x:.3}") }
+    if x != 0.0 && x.abs() < 5e-4 {
+        format!("{x:.2e}")
+    } else {
+        format!("{x:.3}")
+    }
 }
 
 fn est_cell(e: Option<&Estimate>) -> String {
@@ -660,19 +873,35 @@ fn summary_table_html(s: &Summary) -> String {
     for m in METRICS {
         o.push_str(&format!("<tr><td>{m}</td>"));
         for c in &cases {
-            o.push_str(&format!("<td>{}</td>", est_cell(s.cases.get(*c).and_then(|x| x.metrics.get(m)))));
+            o.push_str(&format!(
+                "<td>{}</td>",
+                est_cell(s.cases.get(*c).and_then(|x| x.metrics.get(m)))
+            ));
         }
-        let rc = s.relative_change.get(m).map_or("-".to_string(), |r| format!("{} [{}, {}]", pct(r.change), pct(r.ci_low), pct(r.ci_high)));
-        o.push_str(&format!("<td>{rc}</td><td>{}</td></tr>\n", paper(m).map_or("-".into(), pct)));
+        let rc = s.relative_change.get(m).map_or("-".to_string(), |r| {
+            format!("{} [{}, {}]", pct(r.change), pct(r.ci_low), pct(r.ci_high))
+        });
+        o.push_str(&format!(
+            "<td>{rc}</td><td>{}</td></tr>\n",
+            paper(m).map_or("-".into(), pct)
+        ));
     }
     o.push_str("<tr><td>success (Wilson 95 %)</td>");
     for c in &cases {
         let x = &s.cases[*c].success;
-        o.push_str(&format!("<td>{}/{} [{:.2}, {:.2}]</td>", x.k, x.n, x.ci_low, x.ci_high));
+        o.push_str(&format!(
+            "<td>{}/{} [{:.2}, {:.2}]</td>",
+            x.k, x.n, x.ci_low, x.ci_high
+        ));
     }
     o.push_str("<td></td><td></td></tr>\n<tr><td>outcomes</td>");
     for c in &cases {
-        let x = s.cases[*c].outcomes.iter().map(|(k, v)| format!("{k} {v}")).collect::<Vec<_>>().join(", ");
+        let x = s.cases[*c]
+            .outcomes
+            .iter()
+            .map(|(k, v)| format!("{k} {v}"))
+            .collect::<Vec<_>>()
+            .join(", ");
         o.push_str(&format!("<td>{}</td>", html_escape(&x)));
     }
     o.push_str("<td></td><td></td></tr>\n</tbody>\n</table>\n");
@@ -692,7 +921,11 @@ fn html(s: &Summary, figures: &[Rendered], notes: &[String]) -> String {
          .note{background:#fff6dd;border-left:4px solid #e0a800;padding:0.5em 1em}\n</style>\n</head>\n<body>\n",
     );
     o.push_str(&format!("<h1>{}</h1>\n", html_escape(&title)));
-    let partial = if s.partial { " <strong>(PARTIAL)</strong>" } else { "" };
+    let partial = if s.partial {
+        " <strong>(PARTIAL)</strong>"
+    } else {
+        ""
+    };
     o.push_str(&format!(
         "<p>master seed {}, {} trials requested, shard {}, missions {}/{}{partial}, ablation {}, predictor {}.</p>\n",
         s.master_seed,
@@ -733,9 +966,13 @@ fn clear_old(dir: &Path) -> Result<()> {
     for e in std::fs::read_dir(dir).with_context(|| format!("cannot read {}", dir.display()))? {
         let e = e?;
         let name = e.file_name().to_string_lossy().to_string();
-        let ours = ["power-", "predictor-", "dist-"].iter().any(|p| name.starts_with(p)) && (name.ends_with(".png") || name.ends_with(".svg"));
+        let ours = ["power-", "predictor-", "dist-"]
+            .iter()
+            .any(|p| name.starts_with(p))
+            && (name.ends_with(".png") || name.ends_with(".svg"));
         if ours || name == "report.html" {
-            std::fs::remove_file(e.path()).with_context(|| format!("cannot remove {}", e.path().display()))?;
+            std::fs::remove_file(e.path())
+                .with_context(|| format!("cannot remove {}", e.path().display()))?;
         }
     }
     Ok(())
@@ -744,7 +981,11 @@ fn clear_old(dir: &Path) -> Result<()> {
 fn read_series(folder: &RunFolder, row: &TrialRow) -> Result<PowerSeries> {
     let path = folder.dir.join(&row.mcap);
     if !path.is_file() {
-        bail!("{} is missing (trials.csv lists it for {})", path.display(), mission_id(row.result.trial, row.result.case));
+        bail!(
+            "{} is missing (trials.csv lists it for {})",
+            path.display(),
+            mission_id(row.result.trial, row.result.case)
+        );
     }
     read_power_series(&path)
 }
@@ -771,17 +1012,47 @@ pub fn report(opts: &ReportOptions) -> Result<ReportOutcome> {
             let id = mission_id(key.0, key.1);
             let s = read_series(&folder, row)?;
             if s.t_s.is_empty() {
-                notes.push(format!("{id}: its MCAP holds no {TOPIC_POWER} messages; no time series."));
+                notes.push(format!(
+                    "{id}: its MCAP holds no {TOPIC_POWER} messages; no time series."
+                ));
                 continue;
             }
-            let cap = format!("Power at the bus by source, load and unmet load, and capacitor and battery SOC over time, {}, from {}.", describe(&row.result), row.mcap);
-            figures.push(render(&dir, &format!("power-{id}"), cap, &PowerFigure { result: &row.result, s: &s })?);
+            let cap = format!(
+                "Power at the bus by source, load and unmet load, and capacitor and battery SOC over time, {}, from {}.",
+                describe(&row.result),
+                row.mcap
+            );
+            figures.push(render(
+                &dir,
+                &format!("power-{id}"),
+                cap,
+                &PowerFigure {
+                    result: &row.result,
+                    s: &s,
+                },
+            )?);
             if key.1 == Case::Aeps {
-                let cap = format!("The current plan's predicted power for now (predicted_w) against the power flown (load_w), and their difference, {}.", describe(&row.result));
-                figures.push(render(&dir, &format!("predictor-{id}"), cap, &PredictorFigure { result: &row.result, s: &s })?);
+                let cap = format!(
+                    "The current plan's predicted power for now (predicted_w) against the power flown (load_w), and their difference, {}.",
+                    describe(&row.result)
+                );
+                figures.push(render(
+                    &dir,
+                    &format!("predictor-{id}"),
+                    cap,
+                    &PredictorFigure {
+                        result: &row.result,
+                        s: &s,
+                    },
+                )?);
             }
         }
-        let aeps: Vec<&TrialRow> = folder.rows.values().filter(|r| r.result.case == Case::Aeps).take(SCATTER_MISSIONS).collect();
+        let aeps: Vec<&TrialRow> = folder
+            .rows
+            .values()
+            .filter(|r| r.result.case == Case::Aeps)
+            .take(SCATTER_MISSIONS)
+            .collect();
         if !aeps.is_empty() {
             let mut all = Vec::new();
             let (mut sum, mut n) = (0.0, 0usize);
@@ -800,7 +1071,12 @@ pub fn report(opts: &ReportOptions) -> Result<ReportOutcome> {
             } else {
                 let stride = all.len().div_ceil(SCATTER_POINTS);
                 let points: Vec<(f64, f64)> = all.iter().step_by(stride).copied().collect();
-                let fig = ScatterFigure { points, missions: aeps.len(), samples: all.len(), mae_w: sum / n as f64 };
+                let fig = ScatterFigure {
+                    points,
+                    missions: aeps.len(),
+                    samples: all.len(),
+                    mae_w: sum / n as f64,
+                };
                 let cap = format!(
                     "Predicted (predicted_w) against flown (load_w) power of every logged sample of the {} AEPS mission(s) with the lowest trial numbers (at most {SCATTER_MISSIONS}); the line is a perfect prediction.",
                     aeps.len()
@@ -822,27 +1098,48 @@ pub fn report(opts: &ReportOptions) -> Result<ReportOutcome> {
                     .rows
                     .values()
                     .filter(|r| r.result.case == *case)
-                    .map(|r| (r.result.trial, value(&r.result, m), r.result.outcome == Outcome::Success))
+                    .map(|r| {
+                        (
+                            r.result.trial,
+                            value(&r.result, m),
+                            r.result.outcome == Outcome::Success,
+                        )
+                    })
                     .filter(|p| p.1.is_finite())
                     .collect();
                 let est = estimate(&points.iter().map(|p| p.1).collect::<Vec<_>>());
-                Strip { case: *case, points, est }
+                Strip {
+                    case: *case,
+                    points,
+                    est,
+                }
             })
             .filter(|s| !s.points.is_empty())
             .collect();
         if strips.is_empty() {
             if !folder.rows.is_empty() {
-                notes.push(format!("No finite {m} values in trials.csv: no distribution plot of it."));
+                notes.push(format!(
+                    "No finite {m} values in trials.csv: no distribution plot of it."
+                ));
             }
             continue;
         }
-        let cap = format!("Distribution of {label} ({m} in trials.csv) per case, one dot per mission.");
-        figures.push(render(&dir, &format!("dist-{m}"), cap, &DistFigure { label, strips })?);
+        let cap =
+            format!("Distribution of {label} ({m} in trials.csv) per case, one dot per mission.");
+        figures.push(render(
+            &dir,
+            &format!("dist-{m}"),
+            cap,
+            &DistFigure { label, strips },
+        )?);
     }
 
     let page = html(&summary, &figures, &notes);
     write_atomic(&dir.join("report.html"), page.as_bytes())?;
-    let mut files: Vec<String> = figures.iter().flat_map(|f| [format!("{}.png", f.stem), format!("{}.svg", f.stem)]).collect();
+    let mut files: Vec<String> = figures
+        .iter()
+        .flat_map(|f| [format!("{}.png", f.stem), format!("{}.svg", f.stem)])
+        .collect();
     files.push("report.html".to_string());
     Ok(ReportOutcome { dir, files, notes })
 }
@@ -861,15 +1158,29 @@ mod tests {
 
     #[test]
     fn base64_matches_rfc4648_vectors() {
-        for (raw, enc) in [("", ""), ("f", "Zg=="), ("fo", "Zm8="), ("foo", "Zm9v"), ("foob", "Zm9vYg=="), ("fooba", "Zm9vYmE="), ("foobar", "Zm9vYmFy")] {
+        for (raw, enc) in [
+            ("", ""),
+            ("f", "Zg=="),
+            ("fo", "Zm8="),
+            ("foo", "Zm9v"),
+            ("foob", "Zm9vYg=="),
+            ("fooba", "Zm9vYmE="),
+            ("foobar", "Zm9vYmFy"),
+        ] {
             assert_eq!(base64(raw.as_bytes()), enc);
         }
     }
 
     #[test]
     fn mission_names_round_trip() {
-        assert_eq!(parse_mission_id("trial-00012-aeps").unwrap(), (12, Case::Aeps));
-        assert_eq!(parse_mission_id("mcap/trial-00003-normal.mcap").unwrap(), (3, Case::Normal));
+        assert_eq!(
+            parse_mission_id("trial-00012-aeps").unwrap(),
+            (12, Case::Aeps)
+        );
+        assert_eq!(
+            parse_mission_id("mcap/trial-00003-normal.mcap").unwrap(),
+            (3, Case::Normal)
+        );
         assert_eq!(mission_id(12, Case::Aeps), "trial-00012-aeps");
         assert!(parse_mission_id("trial-1-fast").is_err());
         assert!(parse_mission_id("00001-aeps").is_err());

@@ -18,18 +18,36 @@ use serde_json::{Map, Value, json};
 /// The JSON Schema dialect written.
 pub const DIALECT: &str = "https://json-schema.org/draft/2020-12/schema";
 
-/// Tables of the scenario that are internally tagged enums: `(dotted path, tag field,
-/// the default of every variant)`.
-pub const TAGGED_ENUMS: [(&str, &str, fn() -> Vec<PowerModelConfig>); 1] =
-    [("airframe.power_model", "kind", || vec![PowerModelConfig::Liu(LiuConfig::default()), PowerModelConfig::Zeng(ZengConfig::default())])];
+/// A table of the scenario that is an internally tagged enum.
+#[derive(Clone, Copy, Debug)]
+pub struct TaggedEnum {
+    /// Dotted path of the table, e.g. `airframe.power_model`.
+    pub path: &'static str,
+    /// The tag field, e.g. `kind`.
+    pub tag: &'static str,
+    /// Every variant with its defaults.
+    pub variants: fn() -> Vec<PowerModelConfig>,
+}
+
+/// The tagged enums of the scenario format.
+pub const TAGGED_ENUMS: [TaggedEnum; 1] = [TaggedEnum {
+    path: "airframe.power_model",
+    tag: "kind",
+    variants: || {
+        vec![
+            PowerModelConfig::Liu(LiuConfig::default()),
+            PowerModelConfig::Zeng(ZengConfig::default()),
+        ]
+    },
+}];
 
 /// Top-level fields without a default (the parser requires them).
 const REQUIRED: [&str; 1] = ["name"];
 
 /// The schema of one default value at `path`.
 fn of_value(path: &str, v: &Value) -> Result<Value> {
-    if let Some((_, tag, variants)) = TAGGED_ENUMS.iter().find(|(p, _, _)| *p == path) {
-        return tagged(path, tag, &variants(), v);
+    if let Some(e) = TAGGED_ENUMS.iter().find(|e| e.path == path) {
+        return tagged(path, e.tag, &(e.variants)(), v);
     }
     Ok(match v {
         Value::Object(m) => object(path, m, &[])?,
@@ -58,7 +76,11 @@ fn object(path: &str, m: &Map<String, Value>, skip_default: &[&str]) -> Result<V
     // Sections carry no `default` of their own: each field has one.
     let mut props = Map::new();
     for (k, v) in m {
-        let sub = if path.is_empty() { k.clone() } else { format!("{path}.{k}") };
+        let sub = if path.is_empty() {
+            k.clone()
+        } else {
+            format!("{path}.{k}")
+        };
         let mut s = of_value(&sub, v)?;
         if skip_default.contains(&k.as_str())
             && let Some(o) = s.as_object_mut()
@@ -67,7 +89,7 @@ fn object(path: &str, m: &Map<String, Value>, skip_default: &[&str]) -> Result<V
         }
         props.insert(k.clone(), s);
     }
-    Ok(json!({ "type": "object", "additionalProperties": true, "properties": props }))
+    Ok(json!({ "type": "object", "additionalProperties": false, "properties": props }))
 }
 
 /// `oneOf` the variants of an internally tagged enum, each an object whose tag is a
@@ -76,9 +98,14 @@ fn tagged(path: &str, tag: &str, variants: &[PowerModelConfig], default: &Value)
     let mut one_of = Vec::new();
     let mut kinds = Vec::new();
     for var in variants {
-        let v = serde_json::to_value(var).with_context(|| format!("serializing a variant of {path}"))?;
-        let Some(m) = v.as_object() else { bail!("{path}: a variant does not serialize as a table") };
-        let Some(kind) = m.get(tag).and_then(Value::as_str) else { bail!("{path}: a variant has no string `{tag}`") };
+        let v = serde_json::to_value(var)
+            .with_context(|| format!("serializing a variant of {path}"))?;
+        let Some(m) = v.as_object() else {
+            bail!("{path}: a variant does not serialize as a table")
+        };
+        let Some(kind) = m.get(tag).and_then(Value::as_str) else {
+            bail!("{path}: a variant has no string `{tag}`")
+        };
         kinds.push(kind.to_string());
         let mut s = object(path, m, &[tag])?;
         s["properties"][tag] = json!({ "const": kind });
@@ -88,7 +115,9 @@ fn tagged(path: &str, tag: &str, variants: &[PowerModelConfig], default: &Value)
     }
     let default_kind = default.get(tag).and_then(Value::as_str).unwrap_or_default();
     if !kinds.iter().any(|k| k == default_kind) {
-        bail!("{path}: the default `{tag}` {default_kind:?} is none of the listed variants {kinds:?}");
+        bail!(
+            "{path}: the default `{tag}` {default_kind:?} is none of the listed variants {kinds:?}"
+        );
     }
     Ok(json!({
         "type": "object",
@@ -100,9 +129,12 @@ fn tagged(path: &str, tag: &str, variants: &[PowerModelConfig], default: &Value)
 
 /// The scenario schema as a JSON value.
 pub fn scenario_schema() -> Result<Value> {
-    let sc = parse_scenario("name = \"x\"\n", "<minimal scenario>").context("the minimal scenario")?;
+    let sc =
+        parse_scenario("name = \"x\"\n", "<minimal scenario>").context("the minimal scenario")?;
     let defaults = serde_json::to_value(&sc.file).context("serializing the default scenario")?;
-    let Some(m) = defaults.as_object() else { bail!("the scenario does not serialize as a table") };
+    let Some(m) = defaults.as_object() else {
+        bail!("the scenario does not serialize as a table")
+    };
     for r in REQUIRED {
         if !m.contains_key(r) {
             bail!("required field {r} is not a field of the scenario");
@@ -140,7 +172,12 @@ mod tests {
     fn power_model_is_one_of_liu_and_zeng() {
         let s = scenario_schema().unwrap();
         let pm = &s["properties"]["airframe"]["properties"]["power_model"];
-        let kinds: Vec<&str> = pm["oneOf"].as_array().unwrap().iter().map(|v| v["properties"]["kind"]["const"].as_str().unwrap()).collect();
+        let kinds: Vec<&str> = pm["oneOf"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v["properties"]["kind"]["const"].as_str().unwrap())
+            .collect();
         assert_eq!(kinds, ["liu", "zeng"]);
         assert_eq!(pm["default"]["kind"], "liu");
     }
@@ -151,6 +188,9 @@ mod tests {
         assert_eq!(s["required"], json!(["name"]));
         assert!(s["properties"]["name"].get("default").is_none());
         assert_eq!(s["properties"]["master_seed"]["type"], "integer");
-        assert_eq!(s["properties"]["route"]["properties"]["length_m"]["type"], "number");
+        assert_eq!(
+            s["properties"]["route"]["properties"]["length_m"]["type"],
+            "number"
+        );
     }
 }

@@ -15,7 +15,10 @@ fn short_scenario() -> Scenario {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/low.toml");
     let src = std::fs::read_to_string(&path).unwrap();
     let short = src.replacen("length_m = 400.0", "length_m = 60.0", 1);
-    assert_ne!(src, short, "low.toml no longer sets route length_m = 400.0; update this test");
+    assert_ne!(
+        src, short,
+        "low.toml no longer sets route length_m = 400.0; update this test"
+    );
     parse_scenario(&short, "low-short.toml").unwrap()
 }
 
@@ -77,7 +80,11 @@ fn copy_dir(from: &Path, to: &Path) {
 }
 
 fn merge_err(out: &Path, shards: &[&Path]) -> String {
-    let o = MergeOptions { out: out.to_path_buf(), shards: shards.iter().map(|p| p.to_path_buf()).collect(), force: true };
+    let o = MergeOptions {
+        out: out.to_path_buf(),
+        shards: shards.iter().map(|p| p.to_path_buf()).collect(),
+        force: true,
+    };
     format!("{:#}", merge(&o).expect_err("merge should refuse"))
 }
 
@@ -85,19 +92,35 @@ fn merge_err(out: &Path, shards: &[&Path]) -> String {
 fn merged_shards_equal_the_unsharded_run_byte_for_byte() {
     let f = fixture();
     // The shards really are different from the whole.
-    assert_ne!(bytes(&f.shards[0].join("trials.csv")), bytes(&f.whole.join("trials.csv")));
+    assert_ne!(
+        bytes(&f.shards[0].join("trials.csv")),
+        bytes(&f.whole.join("trials.csv"))
+    );
     let out = scratch("merged");
     // Order of the shard arguments does not matter.
-    let m = merge(&MergeOptions { out: out.clone(), shards: vec![f.shards[1].clone(), f.shards[0].clone()], force: false }).unwrap();
+    let m = merge(&MergeOptions {
+        out: out.clone(),
+        shards: vec![f.shards[1].clone(), f.shards[0].clone()],
+        force: false,
+    })
+    .unwrap();
     assert_eq!(m.summary.missions_done, 8);
     assert_eq!((m.mcap_linked, m.mcap_copied), (0, 0));
     for file in ["summary.json", "trials.csv"] {
-        assert!(bytes(&out.join(file)) == bytes(&f.whole.join(file)), "{file} of the merge differs from the unsharded run");
+        assert!(
+            bytes(&out.join(file)) == bytes(&f.whole.join(file)),
+            "{file} of the merge differs from the unsharded run"
+        );
     }
     assert!(out.join("run.json").is_file());
     // A second merge into the same, now non-empty, folder needs --force.
-    let again = MergeOptions { out: out.clone(), shards: f.shards.to_vec(), force: false };
+    let again = MergeOptions {
+        out: out.clone(),
+        shards: f.shards.to_vec(),
+        force: false,
+    };
     assert!(format!("{:#}", merge(&again).unwrap_err()).contains("not empty"));
+    let _ = std::fs::remove_dir_all(&out);
 }
 
 #[test]
@@ -110,7 +133,13 @@ fn parsed_rows_give_back_the_files() {
     assert!(!folder.has_mcap());
     let aeps0 = &folder.rows[&(0, Case::Aeps)].result;
     assert!(aeps0.predictor_mae_w.is_finite());
-    assert!(folder.rows[&(0, Case::Normal)].result.predictor_mae_w.is_nan(), "NaN is written as an empty cell and read back as NaN");
+    assert!(
+        folder.rows[&(0, Case::Normal)]
+            .result
+            .predictor_mae_w
+            .is_nan(),
+        "NaN is written as an empty cell and read back as NaN"
+    );
 
     // One changed digit in trials.csv is caught (the summary no longer matches).
     let d = scratch("edited");
@@ -118,9 +147,17 @@ fn parsed_rows_give_back_the_files() {
     let csv = std::fs::read_to_string(d.join("trials.csv")).unwrap();
     let dur = format!(",{},", aeps0.duration_s);
     assert!(csv.contains(&dur));
-    std::fs::write(d.join("trials.csv"), csv.replacen(&dur, &format!(",{},", aeps0.duration_s + 1.0), 1)).unwrap();
+    std::fs::write(
+        d.join("trials.csv"),
+        csv.replacen(&dur, &format!(",{},", aeps0.duration_s + 1.0), 1),
+    )
+    .unwrap();
     let e = format!("{:#}", read_run_folder(&d).unwrap_err());
-    assert!(e.contains("summary.json") && e.contains("does not match"), "{e}");
+    assert!(
+        e.contains("summary.json") && e.contains("does not match"),
+        "{e}"
+    );
+    let _ = std::fs::remove_dir_all(&d);
 }
 
 #[test]
@@ -142,9 +179,16 @@ fn refuses_partial_missing_duplicate_and_foreign_shards() {
     assert!(summary.contains("\"partial\": false"));
     let csv = std::fs::read_to_string(partial.join("trials.csv")).unwrap();
     let lines: Vec<&str> = csv.lines().collect();
-    std::fs::write(partial.join("trials.csv"), lines[..lines.len() - 1].join("\n") + "\n").unwrap();
+    std::fs::write(
+        partial.join("trials.csv"),
+        lines[..lines.len() - 1].join("\n") + "\n",
+    )
+    .unwrap();
     let e = merge_err(&out, &[s1, &partial]);
-    assert!(e.contains(&partial.display().to_string()), "the error names the shard: {e}");
+    assert!(
+        e.contains(&partial.display().to_string()),
+        "the error names the shard: {e}"
+    );
     assert!(e.contains("missions_done"), "{e}");
     // ... and a consistent partial shard, as a killed run leaves it: one row fewer and
     // a summary.json rebuilt from the rows left (so `partial: true`).
@@ -156,7 +200,13 @@ fn refuses_partial_missing_duplicate_and_foreign_shards() {
     assert!(json.contains("\"partial\": true"));
     std::fs::write(partial.join("summary.json"), json).unwrap();
     let e = merge_err(&out, &[s1, &partial]);
-    assert!(e.contains(&format!("shard {} (2/2) is partial: 3 of 4 missions", partial.display())), "{e}");
+    assert!(
+        e.contains(&format!(
+            "shard {} (2/2) is partial: 3 of 4 missions",
+            partial.display()
+        )),
+        "{e}"
+    );
 
     // Another master seed.
     let other = scratch("other-seed");
@@ -176,7 +226,13 @@ fn refuses_partial_missing_duplicate_and_foreign_shards() {
     // Not a run folder at all.
     let e = merge_err(&out, &[s1, Path::new("/nonexistent/shard")]);
     assert!(e.contains("does not exist"), "{e}");
-    assert!(!out.join("summary.json").exists(), "nothing written when refused");
+    assert!(
+        !out.join("summary.json").exists(),
+        "nothing written when refused"
+    );
+    for d in [&out, &partial, &other, &third] {
+        let _ = std::fs::remove_dir_all(d);
+    }
 }
 
 #[test]
@@ -190,15 +246,26 @@ fn mcap_logs_are_linked_and_identical() {
         run(&sc, &opts(d, 2, (k as u64 + 1, 2), true)).unwrap();
     }
     let out = root.join("merged");
-    let m = merge(&MergeOptions { out: out.clone(), shards, force: false }).unwrap();
+    let m = merge(&MergeOptions {
+        out: out.clone(),
+        shards,
+        force: false,
+    })
+    .unwrap();
     assert_eq!(m.mcap_linked + m.mcap_copied, 4);
     for file in ["summary.json", "trials.csv"] {
-        assert!(bytes(&out.join(file)) == bytes(&whole.join(file)), "{file} differs");
+        assert!(
+            bytes(&out.join(file)) == bytes(&whole.join(file)),
+            "{file} differs"
+        );
     }
     for t in 0..2 {
         for c in ["normal", "aeps"] {
             let rel = format!("mcap/trial-{t:05}-{c}.mcap");
-            assert!(bytes(&out.join(&rel)) == bytes(&whole.join(&rel)), "{rel} differs");
+            assert!(
+                bytes(&out.join(&rel)) == bytes(&whole.join(&rel)),
+                "{rel} differs"
+            );
         }
     }
     let _ = std::fs::remove_dir_all(&root);

@@ -25,20 +25,29 @@ fn check(schema: &Value, v: &toml::Value, path: &str, out: &mut Vec<String>) {
             for s in one_of {
                 check(s, v, path, &mut why);
             }
-            out.push(format!("{path}: matches {matching} of the oneOf variants ({})", why.join("; ")));
+            out.push(format!(
+                "{path}: matches {matching} of the oneOf variants ({})",
+                why.join("; ")
+            ));
         }
     }
-    if let Some(c) = schema.get("const") {
-        if v.as_str() != c.as_str() {
-            out.push(format!("{path}: must be {c}, is {v}"));
-        }
+    if let Some(c) = schema.get("const")
+        && v.as_str() != c.as_str()
+    {
+        out.push(format!("{path}: must be {c}, is {v}"));
     }
-    let Some(ty) = schema.get("type").and_then(Value::as_str) else { return };
-    let ok = match (ty, v) {
-        ("object", toml::Value::Table(_)) | ("boolean", toml::Value::Boolean(_)) | ("string", toml::Value::String(_)) | ("array", toml::Value::Array(_)) => true,
-        ("integer", toml::Value::Integer(_)) | ("number", toml::Value::Float(_) | toml::Value::Integer(_)) => true,
-        _ => false,
+    let Some(ty) = schema.get("type").and_then(Value::as_str) else {
+        return;
     };
+    let ok = matches!(
+        (ty, v),
+        ("object", toml::Value::Table(_))
+            | ("boolean", toml::Value::Boolean(_))
+            | ("string", toml::Value::String(_))
+            | ("array", toml::Value::Array(_))
+            | ("integer", toml::Value::Integer(_))
+            | ("number", toml::Value::Float(_) | toml::Value::Integer(_))
+    );
     if !ok {
         out.push(format!("{path}: expected {ty}, got {}", v.type_str()));
         return;
@@ -47,14 +56,25 @@ fn check(schema: &Value, v: &toml::Value, path: &str, out: &mut Vec<String>) {
         toml::Value::Table(t) => {
             let props = schema.get("properties").and_then(Value::as_object);
             for (k, sub) in t {
-                let p = if path.is_empty() { k.clone() } else { format!("{path}.{k}") };
+                let p = if path.is_empty() {
+                    k.clone()
+                } else {
+                    format!("{path}.{k}")
+                };
                 match props.and_then(|m| m.get(k)) {
                     Some(s) => check(s, sub, &p, out),
-                    None if schema.get("additionalProperties") == Some(&Value::Bool(false)) => out.push(format!("{p}: not in the schema")),
+                    None if schema.get("additionalProperties") == Some(&Value::Bool(false)) => {
+                        out.push(format!("{p}: not in the schema"))
+                    }
                     None => {}
                 }
             }
-            for r in schema.get("required").and_then(Value::as_array).into_iter().flatten() {
+            for r in schema
+                .get("required")
+                .and_then(Value::as_array)
+                .into_iter()
+                .flatten()
+            {
                 if let Some(r) = r.as_str()
                     && !t.contains_key(r)
                 {
@@ -124,10 +144,28 @@ fn misspelled_keys_wrong_types_and_unknown_kinds_are_rejected() {
     assert_eq!(e, ["world.vehicle_count: expected integer, got float"]);
     let e = problems(&schema, "description = \"no name\"\n");
     assert_eq!(e, [": required name missing"]);
-    assert!(problems(&schema, "name = \"t\"\n[airframe.power_model]\nkind = \"zeng\"\nrotor_radius_m = 0.1\n").is_empty());
-    let e = problems(&schema, "name = \"t\"\n[airframe.power_model]\nkind = \"zeng\"\nk1 = 0.8\n");
-    assert!(e.len() == 1 && e[0].contains("matches 0 of the oneOf"), "a Liu field under kind = zeng: {e:?}");
-    assert!(!problems(&schema, "name = \"t\"\n[airframe.power_model]\nkind = \"other\"\n").is_empty());
+    assert!(
+        problems(
+            &schema,
+            "name = \"t\"\n[airframe.power_model]\nkind = \"zeng\"\nrotor_radius_m = 0.1\n"
+        )
+        .is_empty()
+    );
+    let e = problems(
+        &schema,
+        "name = \"t\"\n[airframe.power_model]\nkind = \"zeng\"\nk1 = 0.8\n",
+    );
+    assert!(
+        e.len() == 1 && e[0].contains("matches 0 of the oneOf"),
+        "a Liu field under kind = zeng: {e:?}"
+    );
+    assert!(
+        !problems(
+            &schema,
+            "name = \"t\"\n[airframe.power_model]\nkind = \"other\"\n"
+        )
+        .is_empty()
+    );
 }
 
 /// Collect the `default` of every leaf, as a table.
@@ -136,7 +174,10 @@ fn defaults(schema: &Value) -> Option<Value> {
         return Some(d.clone());
     }
     let props = schema.get("properties")?.as_object()?;
-    let m: serde_json::Map<String, Value> = props.iter().filter_map(|(k, s)| defaults(s).map(|d| (k.clone(), d))).collect();
+    let m: serde_json::Map<String, Value> = props
+        .iter()
+        .filter_map(|(k, s)| defaults(s).map(|d| (k.clone(), d)))
+        .collect();
     Some(Value::Object(m))
 }
 
@@ -148,7 +189,10 @@ fn schema_defaults_are_the_parser_defaults() {
     let text = toml::to_string(&toml::Value::try_from(&d).unwrap()).unwrap();
     let from_schema = parse_scenario(&text, "defaults.toml").unwrap();
     let minimal = parse_scenario("name = \"x\"\n", "minimal.toml").unwrap();
-    assert_eq!(from_schema, minimal, "a scenario written from the schema's defaults is the default scenario");
+    assert_eq!(
+        from_schema, minimal,
+        "a scenario written from the schema's defaults is the default scenario"
+    );
     // The Zeng variant's defaults parse too (as a table, whatever hover feasibility says).
     let zeng = &schema["properties"]["airframe"]["properties"]["power_model"]["oneOf"][1];
     assert_eq!(zeng["properties"]["kind"]["const"], "zeng");
@@ -157,7 +201,17 @@ fn schema_defaults_are_the_parser_defaults() {
 
 #[test]
 fn the_binary_prints_the_schema() {
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_aeps-cli")).arg("schema").output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    assert_eq!(String::from_utf8(out.stdout).unwrap(), schema_text().unwrap());
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_aeps-cli"))
+        .arg("schema")
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(
+        String::from_utf8(out.stdout).unwrap(),
+        schema_text().unwrap()
+    );
 }
