@@ -88,10 +88,10 @@ pub fn summarize(knots: &[Knot], est: &[PowerEstimate]) -> PredictionSummary {
     if n == 0 {
         return s;
     }
-    for k in 0..n {
-        if est[k].mean_w > s.peak_w || k == 0 {
-            s.peak_w = est[k].mean_w;
-            s.peak_std_w = est[k].std_w;
+    for (k, e) in est.iter().take(n).enumerate() {
+        if e.mean_w > s.peak_w || k == 0 {
+            s.peak_w = e.mean_w;
+            s.peak_std_w = e.std_w;
         }
     }
     for k in 0..n.saturating_sub(1) {

@@ -374,12 +374,12 @@ impl Planner {
             let o = track.predict(kn.t_s - t0);
             let rel = kn.position - o;
             let need = track.radius_m() + hull + 0.5 * mode.clearance_m;
-            if rel.norm() < need + 4.0 {
-                if let Some(nrm) = rel.normalized() {
-                    let offset = nrm.dot(o) + need;
-                    if nrm.dot(kn.position) >= offset {
-                        b = b.half_space(k, nrm, offset);
-                    }
+            if rel.norm() < need + 4.0
+                && let Some(nrm) = rel.normalized()
+            {
+                let offset = nrm.dot(o) + need;
+                if nrm.dot(kn.position) >= offset {
+                    b = b.half_space(k, nrm, offset);
                 }
             }
         }
@@ -523,10 +523,10 @@ impl Planner {
         let mut threat: Option<(ObstacleTrack, f64)> = None;
         let needed = self.cfg.aeps.clearance_max_m.max(self.cfg.normal.clearance_m) + inp.hull_radius_m;
         for tr in inp.tracks {
-            if let Some((ttc, _, _)) = Self::conflict(tr, &nominal, inp.t_s, needed) {
-                if threat.is_none_or(|(_, t)| ttc < t) {
-                    threat = Some((*tr, ttc));
-                }
+            if let Some((ttc, _, _)) = Self::conflict(tr, &nominal, inp.t_s, needed)
+                && threat.is_none_or(|(_, t)| ttc < t)
+            {
+                threat = Some((*tr, ttc));
             }
         }
         let Some((track, ttc)) = threat else {
@@ -551,10 +551,10 @@ impl Planner {
                     if !curvature_ok(&knots, a.mean_curvature_max_per_m) {
                         continue;
                     }
-                    if let Some(pred) = predictor {
-                        if !self.covered(inp, pred, strategy, &knots) {
-                            continue;
-                        }
+                    if let Some(pred) = predictor
+                        && !self.covered(inp, pred, strategy, &knots)
+                    {
+                        continue;
                     }
                     self.offset = lat.amp;
                     let mode = AvoidanceMode { clearance_m: c, speed_mps: v, accel_limit_mps2: self.a_bus };
