@@ -181,27 +181,33 @@ pub fn solve_increasing(mut lo: f64, mut hi: f64, tol: f64, mut f: impl FnMut(f6
     if fhi <= 0.0 {
         return hi;
     }
-    for _ in 0..200 {
-        if hi - lo <= tol {
-            break;
-        }
-        // Illinois-style regula falsi step, kept inside the bracket.
+    let mut x_prev = f64::NAN;
+    for _ in 0..100 {
+        // Regula falsi with the Anderson-Bjorck correction, kept inside the bracket.
         let mut x = lo - flo * (hi - lo) / (fhi - flo);
         if !(x > lo && x < hi) {
             x = 0.5 * (lo + hi);
         }
+        // Stop when the bracket is small or the iterate has stopped moving (one end
+        // of a regula-falsi bracket may never move).
+        if hi - lo <= tol || (x - x_prev).abs() <= tol {
+            return x;
+        }
+        x_prev = x;
         let fx = f(x);
         if fx == 0.0 {
             return x;
         }
         if fx < 0.0 {
+            let m = 1.0 - fx / flo;
+            fhi *= if m > 0.0 { m } else { 0.5 };
             lo = x;
             flo = fx;
-            fhi *= 0.5;
         } else {
+            let m = 1.0 - fx / fhi;
+            flo *= if m > 0.0 { m } else { 0.5 };
             hi = x;
             fhi = fx;
-            flo *= 0.5;
         }
     }
     0.5 * (lo + hi)
