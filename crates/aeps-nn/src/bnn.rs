@@ -10,8 +10,9 @@
 //! - Loss per batch: mean Gaussian NLL + `kl_weight * KL(q || prior) / n_train`.
 //!   Adam, `round(n_train / batch_size)` equal batches of about `batch_size` (1100,
 //!   the paper's n) reshuffled each epoch, validation NLL of the mean weights after
-//!   each epoch, learning rate halved after `plateau_patience` epochs without
-//!   improvement, early stopping after `patience`; the best epoch's weights are kept.
+//!   each epoch, optionally the learning rate halved after `plateau_patience` epochs
+//!   without improvement, early stopping after `patience` (300); the best epoch's
+//!   weights are kept.
 //! - Prediction: `mc_samples` weight sets drawn once from a seeded RNG when the model
 //!   is built or loaded; predictive mean = mean of the sets' means, variance = spread
 //!   of the means (epistemic) + mean of the learned noise variances (aleatoric). The
@@ -29,8 +30,8 @@ use aeps_core::predictor::{
 };
 use burn::Tensor;
 use burn::config::Config;
-use burn::module::{Module, Param};
 use burn::grad_clipping::GradientClippingConfig;
+use burn::module::{Module, Param};
 use burn::optim::{AdamConfig, GradientsParams};
 use burn::tensor::Device;
 use burn::tensor::activation::softplus;
@@ -72,10 +73,12 @@ pub struct BnnTrainConfig {
     pub batch_size: usize,
     /// Most epochs. Default 2000.
     pub max_epochs: usize,
-    /// Epochs without a better validation loss before stopping. Default 100.
+    /// Epochs without a better validation loss before stopping. Default 300.
     pub patience: usize,
     /// Epochs without a better validation loss before the learning rate is halved
-    /// (not below 1/64 of `learning_rate`); 0 keeps it constant. Default 20.
+    /// (not below 1/64 of `learning_rate`); 0 keeps it constant. Default 0 (with
+    /// Bayes by Backprop a smaller rate mostly slows the growth of the posterior
+    /// variances).
     pub plateau_patience: usize,
     /// Share of the trajectories [`train_bnn`] holds out for validation. Default 0.15.
     pub validation_fraction: f64,
@@ -101,8 +104,8 @@ impl Default for BnnTrainConfig {
             grad_clip_norm: 1.0,
             batch_size: 1100,
             max_epochs: 2000,
-            patience: 100,
-            plateau_patience: 20,
+            patience: 300,
+            plateau_patience: 0,
             validation_fraction: 0.15,
             prior_std: 1.0,
             init_posterior_std: 1e-3,
@@ -135,7 +138,11 @@ impl BnnTrainConfig {
         positive("prior_std", self.prior_std)?;
         positive("init_posterior_std", self.init_posterior_std)?;
         if !(self.kl_weight.is_finite() && self.kl_weight >= 0.0) {
-            return Err(NnError::config("kl_weight", "a finite number >= 0", self.kl_weight));
+            return Err(NnError::config(
+                "kl_weight",
+                "a finite number >= 0",
+                self.kl_weight,
+            ));
         }
         if !(self.grad_clip_norm.is_finite() && self.grad_clip_norm >= 0.0) {
             return Err(NnError::config(
@@ -199,10 +206,10 @@ pub(crate) struct BnnConfig {
     #[config(default = 2000)]
     pub max_epochs: usize,
     /// Early-stopping patience (epochs).
-    #[config(default = 100)]
+    #[config(default = 300)]
     pub patience: usize,
     /// Learning-rate plateau patience (epochs, 0: off).
-    #[config(default = 20)]
+    #[config(default = 0)]
     pub plateau_patience: usize,
     /// Prior standard deviation.
     #[config(default = 1.0)]
@@ -307,7 +314,11 @@ fn train_inner(
     let norm = Normalization::fit(&x_raw, NUM_FEATURES, &y_raw);
     let (mu, rho, report) = single_threaded(|| {
         let xv_raw = feature_rows(validation.samples().iter().map(|s| &s.features));
-        let yv_raw: Vec<f64> = validation.samples().iter().map(|s| label.value(s)).collect();
+        let yv_raw: Vec<f64> = validation
+            .samples()
+            .iter()
+            .map(|s| label.value(s))
+            .collect();
         run_training(&bc, &norm, (&x_raw, &y_raw), (&xv_raw, &yv_raw))
     })??;
     let report = TrainReport {
@@ -353,9 +364,10 @@ fn run_training(
     let mut model = bc.init(&device);
     let mut optim = AdamConfig::new()
         .with_epsilon(1e-8)
-        .with_grad_clipping((bc.grad_clip_norm > 0.0).then(|| {
-            GradientClippingConfig::Norm(bc.grad_clip_norm as f32)
-        }))
+        .with_grad_clipping(
+            (bc.grad_clip_norm > 0.0)
+                .then_some(GradientClippingConfig::Norm(bc.grad_clip_norm as f32)),
+        )
         .init();
     let mut batch_rng = rng_for(bc.seed, Stream::Batches);
     let mut noise_rng = rng_for(bc.seed, Stream::WeightNoise);
@@ -398,7 +410,8 @@ fn run_training(
             let sigma = softplus(model.rho.val(), 1.0);
             let w = mu.clone() + sigma.clone() * eps;
             let out = layout.mlp_forward(&w, bx);
-            let loss = gaussian_nll(out, by) + kl_to_prior(mu, sigma, bc.prior_std).mul_scalar(kl_scale);
+            let loss =
+                gaussian_nll(out, by) + kl_to_prior(mu, sigma, bc.prior_std).mul_scalar(kl_scale);
             epoch_loss += scalar(loss.clone())? * m as f64;
             let grads = GradientsParams::from_grads(loss.backward(), &model);
             model = optim.step(stop.lr, model, grads);
@@ -558,7 +571,8 @@ impl BnnPredictor {
         let rho = model_file::take_tensor(path, &mut tensors, "rho", &[len])?;
         let mu = model_file::take_tensor(path, &mut tensors, "mu", &[len])?;
         model_file::no_extra_tensors(path, &tensors)?;
-        BnnPredictor::from_parts(f.config, f.normalization, mu, rho, f.dataset_hash).map_err(corrupt)
+        BnnPredictor::from_parts(f.config, f.normalization, mu, rho, f.dataset_hash)
+            .map_err(corrupt)
     }
 
     /// Predict from features directly (one estimate per feature row into `out`).
@@ -690,10 +704,10 @@ impl KernelOp for OutputsOp<'_> {
         for (b, block) in self.features.chunks(LANES).enumerate() {
             let x = self.p.input_lanes(block);
             self.p.sets_block(kernel, &x, |s, o| {
-                for l in 0..block.len() {
-                    let r = b * LANES + l;
-                    out[(s * n + r) * 2] = o[0][l];
-                    out[(s * n + r) * 2 + 1] = o[1][l];
+                for (l, (m, v)) in o[0].iter().zip(&o[1]).take(block.len()).enumerate() {
+                    let r = s * n + b * LANES + l;
+                    out[2 * r] = *m;
+                    out[2 * r + 1] = *v;
                 }
             });
         }
@@ -729,6 +743,49 @@ impl PowerPredictor for BnnPredictor {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn portable_and_dispatched_kernels_agree() {
+        let cfg = BnnTrainConfig {
+            mc_samples: 3,
+            ..BnnTrainConfig::default()
+        };
+        let layout = ParamLayout::mlp(NUM_FEATURES, &cfg.hidden, 2);
+        let mut rng = rng_for(9, Stream::Init);
+        let mu: Vec<f32> = (0..layout.len)
+            .map(|_| (0.3 * std_normal(&mut rng)) as f32)
+            .collect();
+        let rho = vec![-4.0f32; layout.len];
+        let norm = Normalization {
+            input_mean: vec![1.0; NUM_FEATURES],
+            input_std: vec![2.0; NUM_FEATURES],
+            target_mean: 80.0,
+            target_std: 20.0,
+        };
+        let p = BnnPredictor::from_parts(cfg, norm, mu, rho, String::new()).unwrap();
+        let features: Vec<KnotFeatures> = (0..21)
+            .map(|i| {
+                let v = f64::from(i) * 0.3;
+                crate::dataset::features_from_array([v, 1.0 - v, 0.5, v * v, 30.0, 0.1])
+            })
+            .collect();
+        let portable = OutputsOp {
+            p: &p,
+            features: &features,
+        }
+        .run(crate::kernel::Portable);
+        let best = p.network_outputs(&features);
+        for (a, b) in portable.iter().zip(&best) {
+            assert!((a - b).abs() <= 1e-5 * a.abs().max(1.0), "{a} vs {b}");
+        }
+    }
+
+    #[test]
+    fn predictors_are_send_and_sync() {
+        fn check<T: Send + Sync>() {}
+        check::<BnnPredictor>();
+        check::<crate::GnnPredictor>();
+    }
 
     #[test]
     fn inverse_softplus_inverts() {

@@ -172,10 +172,9 @@ impl Dataset {
             check_sample(s).map_err(NnError::Dataset)?;
         }
         samples.sort_by_key(|s| (s.trajectory_id, s.knot_index));
-        if let Some(w) = samples
-            .windows(2)
-            .find(|w| (w[0].trajectory_id, w[0].knot_index) == (w[1].trajectory_id, w[1].knot_index))
-        {
+        if let Some(w) = samples.windows(2).find(|w| {
+            (w[0].trajectory_id, w[0].knot_index) == (w[1].trajectory_id, w[1].knot_index)
+        }) {
             return Err(NnError::Dataset(format!(
                 "trajectory {} has knot index {} twice",
                 w[0].trajectory_id, w[0].knot_index
@@ -210,7 +209,8 @@ impl Dataset {
 
     /// The trajectories, each a slice of its samples in knot order, by increasing id.
     pub fn trajectories(&self) -> impl Iterator<Item = &[PowerSample]> + '_ {
-        self.samples.chunk_by(|a, b| a.trajectory_id == b.trajectory_id)
+        self.samples
+            .chunk_by(|a, b| a.trajectory_id == b.trajectory_id)
     }
 
     /// Number of trajectories.
@@ -373,14 +373,20 @@ impl Dataset {
                     format!("{} fields, expected {NUM_COLUMNS}", fields.len()),
                 ));
             }
-            let trajectory_id: u64 = fields[0]
-                .trim()
-                .parse()
-                .map_err(|e| err(line_no, cols[0], format!("`{}` is not a u64 ({e})", fields[0])))?;
-            let knot_index: u32 = fields[1]
-                .trim()
-                .parse()
-                .map_err(|e| err(line_no, cols[1], format!("`{}` is not a u32 ({e})", fields[1])))?;
+            let trajectory_id: u64 = fields[0].trim().parse().map_err(|e| {
+                err(
+                    line_no,
+                    cols[0],
+                    format!("`{}` is not a u64 ({e})", fields[0]),
+                )
+            })?;
+            let knot_index: u32 = fields[1].trim().parse().map_err(|e| {
+                err(
+                    line_no,
+                    cols[1],
+                    format!("`{}` is not a u32 ({e})", fields[1]),
+                )
+            })?;
             let mut v = [0.0f64; NUM_COLUMNS - 2];
             for (j, x) in v.iter_mut().enumerate() {
                 let f = fields[j + 2].trim();
@@ -513,8 +519,12 @@ mod tests {
 
     #[test]
     fn csv_round_trip_is_bit_exact_and_sorted() {
-        let d = Dataset::new(vec![sample(2, 1, 0.7), sample(1, 0, 0.1), sample(2, 0, 1e-300)])
-            .unwrap();
+        let d = Dataset::new(vec![
+            sample(2, 1, 0.7),
+            sample(1, 0, 0.1),
+            sample(2, 0, 1e-300),
+        ])
+        .unwrap();
         assert_eq!(d.samples()[0].trajectory_id, 1);
         let text = d.to_csv_string();
         let back = Dataset::from_csv_str(&text, "mem.csv").unwrap();
@@ -528,19 +538,30 @@ mod tests {
     fn csv_errors_name_line_and_column() {
         let d = Dataset::new(vec![sample(1, 0, 0.1), sample(1, 1, 0.2)]).unwrap();
         let text = d.to_csv_string().replace("93.2", "9x3.2");
-        let e = Dataset::from_csv_str(&text, "d.csv").unwrap_err().to_string();
+        let e = Dataset::from_csv_str(&text, "d.csv")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("d.csv:3") && e.contains("simulated_w"), "{e}");
         let text = d.to_csv_string().replacen("speed_mps", "speed", 1);
-        let e = Dataset::from_csv_str(&text, "d.csv").unwrap_err().to_string();
+        let e = Dataset::from_csv_str(&text, "d.csv")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("d.csv:1") && e.contains("`speed`"), "{e}");
         let mut text = d.to_csv_string();
         text.push_str("1,1,0,0,0,0,0,0,0,0,0,0,0,0,0\n");
-        let e = Dataset::from_csv_str(&text, "d.csv").unwrap_err().to_string();
-        assert!(e.contains("d.csv:4") && e.contains("already appears on line 3"), "{e}");
+        let e = Dataset::from_csv_str(&text, "d.csv")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("d.csv:4") && e.contains("already appears on line 3"),
+            "{e}"
+        );
         let e = Dataset::from_csv_str("", "d.csv").unwrap_err().to_string();
         assert!(e.contains("header"), "{e}");
         let text = d.to_csv_string() + "1,2,3\n";
-        let e = Dataset::from_csv_str(&text, "d.csv").unwrap_err().to_string();
+        let e = Dataset::from_csv_str(&text, "d.csv")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("3 fields"), "{e}");
     }
 
@@ -559,7 +580,12 @@ mod tests {
         assert_eq!(a.train.num_trajectories(), 14);
         assert_eq!(a.train.len() + a.validation.len() + a.test.len(), d.len());
         for s in a.test.samples() {
-            assert!(a.train.samples().iter().all(|t| t.trajectory_id != s.trajectory_id));
+            assert!(
+                a.train
+                    .samples()
+                    .iter()
+                    .all(|t| t.trajectory_id != s.trajectory_id)
+            );
         }
         let c = d.split(&SplitConfig { seed: 1, ..cfg }).unwrap();
         assert_ne!(a.test, c.test);

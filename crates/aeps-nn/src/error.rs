@@ -110,7 +110,11 @@ pub enum NnError {
 }
 
 impl NnError {
-    pub(crate) fn config(field: &'static str, expected: &'static str, value: impl ToString) -> Self {
+    pub(crate) fn config(
+        field: &'static str,
+        expected: &'static str,
+        value: impl ToString,
+    ) -> Self {
         NnError::Config {
             field,
             expected,

@@ -92,7 +92,9 @@ pub fn evaluate(predictor: &dyn PowerPredictor, data: &Dataset) -> Result<EvalMe
         }
     }
     if acc.n == 0 {
-        return Err(NnError::Dataset("cannot evaluate on an empty dataset".into()));
+        return Err(NnError::Dataset(
+            "cannot evaluate on an empty dataset".into(),
+        ));
     }
     Ok(acc.metrics())
 }
@@ -115,7 +117,9 @@ pub fn evaluate_stored_physics(
         acc.add(&e, s.simulated_w);
     }
     if acc.n == 0 {
-        return Err(NnError::Dataset("cannot evaluate on an empty dataset".into()));
+        return Err(NnError::Dataset(
+            "cannot evaluate on an empty dataset".into(),
+        ));
     }
     Ok(acc.metrics())
 }
@@ -231,8 +235,20 @@ mod tests {
     #[test]
     fn metrics_of_known_errors() {
         let mut a = Acc::default();
-        a.add(&PowerEstimate { mean_w: 10.0, std_w: 1.0 }, 11.0);
-        a.add(&PowerEstimate { mean_w: 10.0, std_w: 1.0 }, 7.0);
+        a.add(
+            &PowerEstimate {
+                mean_w: 10.0,
+                std_w: 1.0,
+            },
+            11.0,
+        );
+        a.add(
+            &PowerEstimate {
+                mean_w: 10.0,
+                std_w: 1.0,
+            },
+            7.0,
+        );
         let m = a.metrics();
         assert_eq!(m.n, 2);
         assert!((m.mae_w - 2.0).abs() < 1e-12);
@@ -245,13 +261,24 @@ mod tests {
 
     #[test]
     fn table_and_paper_share() {
-        let b = EvalMetrics { max_error_w: 5.834, n: 3, ..Default::default() };
-        let g = EvalMetrics { max_error_w: 10.0, n: 3, ..Default::default() };
+        let b = EvalMetrics {
+            max_error_w: 5.834,
+            n: 3,
+            ..Default::default()
+        };
+        let g = EvalMetrics {
+            max_error_w: 10.0,
+            n: 3,
+            ..Default::default()
+        };
         let t = comparison_table(&[("bnn", b), ("gnn", g)]);
         assert_eq!(t.lines().count(), 3);
         assert!(t.lines().nth(1).unwrap().starts_with("bnn "));
         let p = paper_comparison(&b, &g);
         assert!((p.bnn_max_error_share_of_gnn - 0.5834).abs() < 1e-12);
-        assert_eq!(p.to_string(), "BNN max error is 58.34 % of the GNN's (paper: 58.34 %)");
+        assert_eq!(
+            p.to_string(),
+            "BNN max error is 58.34 % of the GNN's (paper: 58.34 %)"
+        );
     }
 }

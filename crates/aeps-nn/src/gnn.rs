@@ -20,8 +20,9 @@
 //!   `batch_size` knots (1100), learning rate halved on validation plateaus, early
 //!   stopping on the validation NLL, all randomness from ChaCha streams of `seed`, on
 //!   one thread (bit-identical reruns).
-//! - Prediction: a hand-written f32 forward pass over the plain weights (mean and
-//!   standard deviation `sqrt(exp(log variance))` per knot).
+//! - Prediction: a hand-written f32 forward pass over the plain weights, blocks of
+//!   eight knots at a time (mean and standard deviation `sqrt(exp(log variance))` per
+//!   knot).
 
 use std::path::Path;
 
@@ -33,8 +34,8 @@ use aeps_core::predictor::{
 use aeps_core::sample::PowerSample;
 use burn::Tensor;
 use burn::config::Config;
-use burn::module::{Module, Param};
 use burn::grad_clipping::GradientClippingConfig;
+use burn::module::{Module, Param};
 use burn::optim::{AdamConfig, GradientsParams};
 use burn::tensor::Device;
 use burn::tensor::activation::relu;
@@ -43,14 +44,14 @@ use serde::{Deserialize, Serialize};
 
 use crate::NnError;
 use crate::dataset::{Dataset, Label, SplitConfig};
-use crate::kernel::{DenseLayer, MAX_WIDTH};
+use crate::kernel::{DenseLayer, KernelOp, LANES, Lane, LaneKernel, MAX_WIDTH, dispatch};
 use crate::layout::ParamLayout;
 use crate::model_file::{self, ModelKind, NamedTensor};
 use crate::normalization::Normalization;
 use crate::rng::{Stream, rng_for};
 use crate::training::{
-    EarlyStopping, LOG_VAR_MAX, LOG_VAR_MIN, TrainReport, batch_count, gaussian_nll, scalar, single_threaded,
-    tensor1, tensor2, to_vec,
+    EarlyStopping, LOG_VAR_MAX, LOG_VAR_MIN, TrainReport, batch_count, gaussian_nll, scalar,
+    single_threaded, tensor1, tensor2, to_vec,
 };
 
 /// Node inputs: the knot features, the distance along the path from the first knot
@@ -77,10 +78,11 @@ pub struct GnnTrainConfig {
     pub batch_size: usize,
     /// Most epochs. Default 2000.
     pub max_epochs: usize,
-    /// Epochs without a better validation loss before stopping. Default 100.
+    /// Epochs without a better validation loss before stopping. Default 300.
     pub patience: usize,
     /// Epochs without a better validation loss before the learning rate is halved
-    /// (not below 1/64 of `learning_rate`); 0 keeps it constant. Default 20.
+    /// (not below 1/64 of `learning_rate`); 0 keeps it constant. Default 0 (on the
+    /// synthetic data halving did not help).
     pub plateau_patience: usize,
     /// Share of the trajectories [`train_gnn`] holds out for validation. Default 0.15.
     pub validation_fraction: f64,
@@ -98,8 +100,8 @@ impl Default for GnnTrainConfig {
             grad_clip_norm: 1.0,
             batch_size: 1100,
             max_epochs: 2000,
-            patience: 100,
-            plateau_patience: 20,
+            patience: 300,
+            plateau_patience: 0,
             validation_fraction: 0.15,
             seed: 0,
         }
@@ -180,10 +182,10 @@ pub(crate) struct GnnConfig {
     #[config(default = 2000)]
     pub max_epochs: usize,
     /// Early-stopping patience (epochs).
-    #[config(default = 100)]
+    #[config(default = 300)]
     pub patience: usize,
     /// Learning-rate plateau patience (epochs, 0: off).
-    #[config(default = 20)]
+    #[config(default = 0)]
     pub plateau_patience: usize,
 }
 
@@ -249,7 +251,10 @@ impl GnnLayout {
             );
         }
         let pooled = b.pool.clone().matmul(h.clone());
-        let graph_term = b.broadcast.clone().matmul(p.apply(w, self.readout_graph(), pooled));
+        let graph_term = b
+            .broadcast
+            .clone()
+            .matmul(p.apply(w, self.readout_graph(), pooled));
         let r = relu(p.apply(w, self.readout_node(), h) + graph_term);
         p.apply(w, self.output(), r)
     }
@@ -267,7 +272,10 @@ impl GnnConfig {
     }
     /// He-normal weights, zero biases, from the `Init` stream of the seed.
     pub(crate) fn init(&self, device: &Device) -> GnnModel {
-        let w = self.layout().params.init(&mut rng_for(self.seed, Stream::Init));
+        let w = self
+            .layout()
+            .params
+            .init(&mut rng_for(self.seed, Stream::Init));
         GnnModel {
             weights: Param::from_tensor(tensor1(w, device).require_grad()),
         }
@@ -428,8 +436,7 @@ fn train_inner(
     let norm = Normalization::fit(&raw, GNN_INPUTS, &y_raw);
     let train_graphs = graphs_of(train, cfg.label, &norm);
     let val_graphs = graphs_of(validation, cfg.label, &norm);
-    let (weights, mut report) =
-        single_threaded(|| run_training(&bc, &train_graphs, &val_graphs))??;
+    let (weights, mut report) = single_threaded(|| run_training(&bc, &train_graphs, &val_graphs))??;
     report.dataset_hash = dataset_hash.clone();
     let p = GnnPredictor::from_parts(cfg.clone(), norm, weights, dataset_hash)
         .map_err(NnError::Training)?;
@@ -471,9 +478,10 @@ fn run_training(
     let mut model = bc.init(&device);
     let mut optim = AdamConfig::new()
         .with_epsilon(1e-8)
-        .with_grad_clipping((bc.grad_clip_norm > 0.0).then(|| {
-            GradientClippingConfig::Norm(bc.grad_clip_norm as f32)
-        }))
+        .with_grad_clipping(
+            (bc.grad_clip_norm > 0.0)
+                .then_some(GradientClippingConfig::Norm(bc.grad_clip_norm as f32)),
+        )
         .init();
     let mut stop = EarlyStopping::new(bc.learning_rate, bc.patience, bc.plateau_patience);
     let mut best = Vec::new();
@@ -654,7 +662,8 @@ impl GnnPredictor {
             weights[off..off + v.len()].copy_from_slice(&v);
         }
         model_file::no_extra_tensors(path, &tensors)?;
-        GnnPredictor::from_parts(f.config, f.normalization, weights, f.dataset_hash).map_err(corrupt)
+        GnnPredictor::from_parts(f.config, f.normalization, weights, f.dataset_hash)
+            .map_err(corrupt)
     }
 
     fn standardized_inputs(&self, knots: &[Knot], features: &[KnotFeatures]) -> Vec<f32> {
@@ -690,54 +699,110 @@ impl GnnPredictor {
         })?
     }
 
-    /// Hand-written forward pass of one graph (`x` standardized `[n][GNN_INPUTS]`).
+    /// Hand-written forward pass of one graph (`x` standardized `[n][GNN_INPUTS]`):
+    /// raw outputs `[n][mean, log variance]`.
     fn kernel_forward(&self, x: &[f32]) -> Vec<f32> {
-        let k = &self.kernel;
-        let hd = self.config.hidden;
-        let n = x.len() / GNN_INPUTS;
-        let mut h = vec![0.0f32; n * hd];
-        k.encoder.forward_rows(x, &mut h);
-        let (mut a, mut b) = (vec![0.0f32; n * hd], vec![0.0f32; n * hd]);
-        for [self_l, prev_l, next_l] in &k.rounds {
-            // a = h W_self + b; b = h W_prev (zero bias); then h_i = relu(a_i +
-            // b_{i-1} + (h W_next)_{i+1}).
-            self_l.forward_rows(&h, &mut a);
-            prev_l.forward_rows(&h, &mut b);
-            for i in 1..n {
-                for (x, y) in a[i * hd..(i + 1) * hd].iter_mut().zip(&b[(i - 1) * hd..i * hd]) {
-                    *x += y;
-                }
-            }
-            next_l.forward_rows(&h, &mut b);
-            for i in 0..n.saturating_sub(1) {
-                for (x, y) in a[i * hd..(i + 1) * hd].iter_mut().zip(&b[(i + 1) * hd..(i + 2) * hd]) {
-                    *x += y;
-                }
-            }
-            for (hv, av) in h.iter_mut().zip(&a) {
-                *hv = av.max(0.0);
+        dispatch(GnnOp { p: self, x })
+    }
+}
+
+/// The GNN forward pass on the lane kernel: node matrices are stored feature-major
+/// in blocks of [`LANES`] nodes (`buf[block * width + feature][lane]`).
+struct GnnOp<'a> {
+    p: &'a GnnPredictor,
+    x: &'a [f32],
+}
+
+/// `dst[i] = src[i + shift]` along the node axis (shift -1: predecessor, +1:
+/// successor), 0 outside `0..n`, for one feature row `j` of every block.
+#[inline(always)]
+fn shifted(src: &[Lane], width: usize, j: usize, b: usize, n: usize, shift: isize) -> Lane {
+    let mut out = [0.0f32; LANES];
+    for (l, o) in out.iter_mut().enumerate() {
+        let i = (b * LANES + l) as isize + shift;
+        if i >= 0 && (i as usize) < n {
+            let i = i as usize;
+            *o = src[(i / LANES) * width + j][i % LANES];
+        }
+    }
+    out
+}
+
+impl KernelOp for GnnOp<'_> {
+    type Output = Vec<f32>;
+    #[inline(always)]
+    fn run<K: LaneKernel>(self, kernel: K) -> Vec<f32> {
+        let k = &self.p.kernel;
+        let hd = self.p.config.hidden;
+        let n = self.x.len() / GNN_INPUTS;
+        let nb = n.div_ceil(LANES);
+        let mut x = vec![[0.0f32; LANES]; nb * GNN_INPUTS];
+        for (i, row) in self.x.chunks_exact(GNN_INPUTS).enumerate() {
+            for (c, v) in row.iter().enumerate() {
+                x[(i / LANES) * GNN_INPUTS + c][i % LANES] = *v;
             }
         }
+        let zero = vec![[0.0f32; LANES]; nb * hd];
+        let (mut h, mut a, mut p, mut q) = (zero.clone(), zero.clone(), zero.clone(), zero);
+        for b in 0..nb {
+            kernel.dense(
+                &k.encoder,
+                &x[b * GNN_INPUTS..(b + 1) * GNN_INPUTS],
+                &mut h[b * hd..(b + 1) * hd],
+            );
+        }
+        for [self_l, prev_l, next_l] in &k.rounds {
+            for b in 0..nb {
+                let hb = &h[b * hd..(b + 1) * hd];
+                kernel.dense(self_l, hb, &mut a[b * hd..(b + 1) * hd]);
+                kernel.dense(prev_l, hb, &mut p[b * hd..(b + 1) * hd]);
+                kernel.dense(next_l, hb, &mut q[b * hd..(b + 1) * hd]);
+            }
+            for b in 0..nb {
+                for j in 0..hd {
+                    let from_prev = shifted(&p, hd, j, b, n, -1);
+                    let from_next = shifted(&q, hd, j, b, n, 1);
+                    let row = &mut h[b * hd + j];
+                    for l in 0..LANES {
+                        row[l] = (a[b * hd + j][l] + from_prev[l] + from_next[l]).max(0.0);
+                    }
+                }
+            }
+        }
+        // Mean pooling over the real nodes (padding lanes excluded).
         let mut pooled = vec![0.0f32; hd];
-        for row in h.chunks(hd) {
-            for (p, v) in pooled.iter_mut().zip(row) {
-                *p += v;
+        for i in 0..n {
+            for (j, v) in pooled.iter_mut().enumerate() {
+                *v += h[(i / LANES) * hd + j][i % LANES];
             }
         }
         let inv_n = 1.0 / n.max(1) as f32;
-        for p in &mut pooled {
-            *p *= inv_n;
+        for v in &mut pooled {
+            *v *= inv_n;
         }
         let mut graph_term = vec![0.0f32; hd];
         k.readout_graph.forward_rows(&pooled, &mut graph_term);
-        k.readout_node.forward_rows(&h, &mut a);
-        for row in a.chunks_mut(hd) {
-            for (r, g) in row.iter_mut().zip(&graph_term) {
-                *r = (*r + g).max(0.0);
+        let mut out = vec![0.0f32; n * 2];
+        let mut o = [[0.0f32; LANES]; 2];
+        for b in 0..nb {
+            kernel.dense(
+                &k.readout_node,
+                &h[b * hd..(b + 1) * hd],
+                &mut a[b * hd..(b + 1) * hd],
+            );
+            for (row, g) in a[b * hd..(b + 1) * hd].iter_mut().zip(&graph_term) {
+                for v in row.iter_mut() {
+                    *v = (*v + g).max(0.0);
+                }
+            }
+            kernel.dense(&k.output, &a[b * hd..(b + 1) * hd], &mut o);
+            let valid = LANES.min(n - b * LANES);
+            for (l, (m, v)) in o[0].iter().zip(&o[1]).take(valid).enumerate() {
+                let r = b * LANES + l;
+                out[2 * r] = *m;
+                out[2 * r + 1] = *v;
             }
         }
-        let mut out = vec![0.0f32; n * 2];
-        k.output.forward_rows(&a, &mut out);
         out
     }
 }
@@ -757,7 +822,10 @@ impl PowerPredictor for GnnPredictor {
             return Ok(summarize(knots, out));
         }
         let raw = self.network_outputs(knots)?;
-        let (ym, ys) = (self.normalization.target_mean, self.normalization.target_std);
+        let (ym, ys) = (
+            self.normalization.target_mean,
+            self.normalization.target_std,
+        );
         for (o, r) in out.iter_mut().zip(raw.chunks(2)) {
             let var = f64::from(r[1].clamp(LOG_VAR_MIN, LOG_VAR_MAX)).exp();
             *o = PowerEstimate {
@@ -775,9 +843,17 @@ mod tests {
 
     #[test]
     fn batched_burn_forward_equals_the_kernel_per_graph() {
-        let cfg = GnnTrainConfig { hidden: 8, ..GnnTrainConfig::default() };
+        let cfg = GnnTrainConfig {
+            hidden: 8,
+            rounds: 2,
+            ..GnnTrainConfig::default()
+        };
         let layout = GnnLayout::new(GNN_INPUTS, 8, 2);
-        let w = layout.params.init(&mut rng_for(3, Stream::Init));
+        // Random values everywhere (biases and the output layer too).
+        let mut rng = rng_for(3, Stream::Init);
+        let w: Vec<f32> = (0..layout.params.len)
+            .map(|_| (0.4 * crate::rng::std_normal(&mut rng)) as f32)
+            .collect();
         let norm = Normalization {
             input_mean: vec![0.0; GNN_INPUTS],
             input_std: vec![1.0; GNN_INPUTS],
@@ -800,9 +876,14 @@ mod tests {
         let b = GraphBatch::new(&refs, &device);
         let burn = to_vec(layout.forward(&tensor1(w, &device), &b)).unwrap();
         let kernel: Vec<f32> = graphs.iter().flat_map(|g| p.kernel_forward(&g.x)).collect();
+        let portable: Vec<f32> = graphs
+            .iter()
+            .flat_map(|g| GnnOp { p: &p, x: &g.x }.run(crate::kernel::Portable))
+            .collect();
         assert_eq!(burn.len(), kernel.len());
-        for (a, k) in burn.iter().zip(&kernel) {
+        for ((a, k), q) in burn.iter().zip(&kernel).zip(&portable) {
             assert!((a - k).abs() < 1e-5, "{a} vs {k}");
+            assert!((a - q).abs() < 1e-5, "{a} vs {q}");
         }
     }
 

@@ -35,7 +35,13 @@ pub(crate) struct DenseLayer {
 
 impl DenseLayer {
     /// A layer from weights stored `[n_in][n_out]` row-major (burn's layout).
-    pub(crate) fn from_row_major(n_in: usize, n_out: usize, w: &[f32], b: &[f32], relu: bool) -> Self {
+    pub(crate) fn from_row_major(
+        n_in: usize,
+        n_out: usize,
+        w: &[f32],
+        b: &[f32],
+        relu: bool,
+    ) -> Self {
         let mut w_t = vec![0.0; n_in * n_out];
         for i in 0..n_in {
             for j in 0..n_out {
@@ -276,7 +282,10 @@ mod tests {
                 o
             }
         }
-        for o in [One(&layer, &input).run(Portable), dispatch(One(&layer, &input))] {
+        for o in [
+            One(&layer, &input).run(Portable),
+            dispatch(One(&layer, &input)),
+        ] {
             assert_eq!(o[0][3], direct[0]);
             assert_eq!(o[1][7], direct[1]);
         }

@@ -16,8 +16,24 @@
 //! - [`eval`]: MAE, RMSE, max error, NLL and 95 % coverage against the simulated power.
 //!
 //! Determinism: every random draw takes a ChaCha stream derived from the config's
-//! seed; training runs on a one-thread pool; inference is a plain single-threaded
-//! loop. Training twice on the same data gives bit-identical weights.
+//! seed (never burn's global RNG); burn is built without its `rayon` feature and
+//! every burn call runs on a dedicated one-thread rayon pool, so the order of
+//! floating-point sums does not depend on the thread count; inference is a plain
+//! single-threaded loop. Training twice on the same data gives bit-identical weights.
+//! (burn-flex's matrix products and this crate's inference kernel pick SIMD code for
+//! the CPU at run time: results are reproducible on one machine, and may differ in
+//! the last bits between CPU types.)
+//!
+//! Speed: inference does not use burn. The Monte Carlo weight sets (BNN) and the
+//! weights (GNN) are plain f32 arrays run by a hand-written forward pass over blocks
+//! of eight knots (AVX2 + FMA through `pulp` when the CPU has them, a portable loop
+//! otherwise); tests check it against burn's forward pass to 1e-5.
+//!
+//! A limit of the feature schema: the per-knot features (speed, |acceleration|,
+//! climb rate, |curvature|, length, mean |curvature|) do not say whether the UAV
+//! speeds up or brakes, nor its vertical acceleration, though the physics power
+//! depends strongly on both. The BNN, which sees one knot at a time, cannot learn
+//! them; the GNN reads them off its neighbours through typed chain edges.
 //!
 //! ```no_run
 //! use aeps_nn::{BnnTrainConfig, SyntheticConfig, evaluate, train_bnn};

@@ -11,12 +11,12 @@
 //! | `format_version` | u32 | [`MODEL_FORMAT_VERSION`] |
 //! | `kind` | string | `"bnn"` or `"gnn"` ([`ModelKind`]) |
 //! | `feature_schema_version` | u32 | `aeps_core::predictor::FEATURE_SCHEMA_VERSION` at training |
-//! | `feature_names` | [string] | `aeps_core::predictor::FEATURE_NAMES` at training |
+//! | `feature_names` | array of strings | `aeps_core::predictor::FEATURE_NAMES` at training |
 //! | `dataset_hash` | string | SHA-256 of the canonical CSV of the training dataset |
 //! | `config` | object | [`crate::BnnTrainConfig`] or [`crate::GnnTrainConfig`] (seed included) |
 //! | `normalization` | object | `input_mean`, `input_std` (one per model input), `target_mean`, `target_std` (W) |
 //! | `weights_sha256` | string | SHA-256 of the tensors (name, shape, little-endian f32 values) |
-//! | `tensors` | [object] | `{ "name", "shape": [usize], "values": [number] }` |
+//! | `tensors` | array of objects | `{ "name", "shape": [usize], "values": [number] }` |
 //!
 //! Tensor values are f32 written as the shortest decimal of their exact f64 value, so
 //! they read back bit-identical. BNN tensors: `mu` and `rho` (flat posterior, layers in
@@ -262,11 +262,15 @@ fn check_header(
     let schema = obj
         .get("feature_schema_version")
         .and_then(serde_json::Value::as_u64)
-        .ok_or_else(|| corrupt("field `feature_schema_version` is missing or not an integer".into()))?;
+        .ok_or_else(|| {
+            corrupt("field `feature_schema_version` is missing or not an integer".into())
+        })?;
     let names_match = obj.get("feature_names").is_some_and(|n| {
         n.as_array().is_some_and(|a| {
             a.len() == FEATURE_NAMES.len()
-                && a.iter().zip(FEATURE_NAMES).all(|(x, y)| x.as_str() == Some(y))
+                && a.iter()
+                    .zip(FEATURE_NAMES)
+                    .all(|(x, y)| x.as_str() == Some(y))
         })
     });
     if schema != u64::from(FEATURE_SCHEMA_VERSION) || !names_match {
@@ -293,7 +297,11 @@ pub(crate) fn read<C: DeserializeOwned>(
     let mut tensors = Vec::with_capacity(body.tensors.len());
     for t in body.tensors {
         let values: Vec<f32> = t.values.iter().map(|&v| v as f32).collect();
-        if t.values.iter().zip(&values).any(|(&a, &b)| f64::from(b) != a) {
+        if t.values
+            .iter()
+            .zip(&values)
+            .any(|(&a, &b)| f64::from(b) != a)
+        {
             return Err(NnError::Corrupt {
                 path: path.to_path_buf(),
                 detail: format!("tensor `{}` holds a value that is not an f32", t.name),

@@ -123,20 +123,33 @@ impl SyntheticConfig {
         for (field, v) in [
             ("dt_s", self.dt_s),
             ("min_speed_mps", self.min_speed_mps),
-            ("max_lateral_acceleration_mps2", self.max_lateral_acceleration_mps2),
+            (
+                "max_lateral_acceleration_mps2",
+                self.max_lateral_acceleration_mps2,
+            ),
         ] {
             if !(v.is_finite() && v > 0.0) {
                 return Err(NnError::config(field, "a finite number > 0", v));
             }
         }
         if !(self.max_speed_mps.is_finite() && self.max_speed_mps >= self.min_speed_mps) {
-            return Err(NnError::config("max_speed_mps", ">= min_speed_mps", self.max_speed_mps));
+            return Err(NnError::config(
+                "max_speed_mps",
+                ">= min_speed_mps",
+                self.max_speed_mps,
+            ));
         }
         for (field, v) in [
             ("max_curvature_per_m", self.max_curvature_per_m),
             ("max_climb_rate_mps", self.max_climb_rate_mps),
-            ("max_along_track_acceleration_mps2", self.max_along_track_acceleration_mps2),
-            ("max_vertical_acceleration_mps2", self.max_vertical_acceleration_mps2),
+            (
+                "max_along_track_acceleration_mps2",
+                self.max_along_track_acceleration_mps2,
+            ),
+            (
+                "max_vertical_acceleration_mps2",
+                self.max_vertical_acceleration_mps2,
+            ),
             ("noise_std_w", self.noise_std_w),
         ] {
             if !(v.is_finite() && v >= 0.0) {
@@ -272,7 +285,7 @@ impl SyntheticConfig {
                 let kap = kappa.clamp(-k_limit(vh), k_limit(vh));
                 heading += kap * vh * h;
                 let (s, c) = heading.sin_cos();
-                p = p + Vec3::new(c * vh, s * vh, vz) * h;
+                p += Vec3::new(c * vh, s * vh, vz) * h;
                 segment_left -= h;
             }
         }

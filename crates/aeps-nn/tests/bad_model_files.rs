@@ -41,7 +41,10 @@ fn edited(name: &str, edit: impl FnOnce(&mut Value)) -> PathBuf {
 fn load_err(p: &Path) -> (NnError, String) {
     let e = BnnPredictor::load(p).expect_err("a bad file must not load");
     let msg = e.to_string();
-    assert!(msg.contains(&p.display().to_string()), "message must name the file: {msg}");
+    assert!(
+        msg.contains(&p.display().to_string()),
+        "message must name the file: {msg}"
+    );
     // The generic entry point fails the same way, without panicking.
     assert!(load_predictor(p).is_err());
     (e, msg)
@@ -63,7 +66,10 @@ fn missing_file() {
 fn wrong_format_version() {
     let p = edited("version.json", |v| v["format_version"] = 99.into());
     let (e, msg) = load_err(&p);
-    assert!(matches!(e, NnError::FormatVersion { found: 99, .. }), "{msg}");
+    assert!(
+        matches!(e, NnError::FormatVersion { found: 99, .. }),
+        "{msg}"
+    );
     assert!(msg.contains(REBUILD_COMMAND), "{msg}");
 }
 
@@ -72,19 +78,30 @@ fn wrong_kind() {
     let p = write("kind.json", good_bnn());
     let e = GnnPredictor::load(&p).expect_err("a BNN file is not a GNN");
     assert!(matches!(e, NnError::WrongKind { .. }), "{e}");
-    assert!(e.to_string().contains("`bnn`") && e.to_string().contains("`gnn`"), "{e}");
+    assert!(
+        e.to_string().contains("`bnn`") && e.to_string().contains("`gnn`"),
+        "{e}"
+    );
     let p = edited("kind-unknown.json", |v| v["kind"] = "transformer".into());
     let (e, msg) = load_err(&p);
-    assert!(matches!(e, NnError::Corrupt { .. }) && msg.contains("transformer"), "{msg}");
+    assert!(
+        matches!(e, NnError::Corrupt { .. }) && msg.contains("transformer"),
+        "{msg}"
+    );
 }
 
 #[test]
 fn wrong_feature_schema() {
     let p = edited("schema.json", |v| v["feature_schema_version"] = 0.into());
     let (e, msg) = load_err(&p);
-    assert!(matches!(e, NnError::FeatureSchema { found: 0, .. }), "{msg}");
+    assert!(
+        matches!(e, NnError::FeatureSchema { found: 0, .. }),
+        "{msg}"
+    );
     assert!(msg.contains(REBUILD_COMMAND), "{msg}");
-    let p = edited("schema-names.json", |v| v["feature_names"][0] = "airspeed_mps".into());
+    let p = edited("schema-names.json", |v| {
+        v["feature_names"][0] = "airspeed_mps".into()
+    });
     let (e, msg) = load_err(&p);
     assert!(matches!(e, NnError::FeatureSchema { .. }), "{msg}");
 }
@@ -92,7 +109,9 @@ fn wrong_feature_schema() {
 #[test]
 fn wrong_shapes() {
     // A config whose network is wider than the stored tensors.
-    let p = edited("shape-config.json", |v| v["config"]["hidden"] = serde_json::json!([64, 32]));
+    let p = edited("shape-config.json", |v| {
+        v["config"]["hidden"] = serde_json::json!([64, 32])
+    });
     let (e, msg) = load_err(&p);
     assert!(matches!(e, NnError::Shape { .. }), "{msg}");
     assert!(msg.contains("`rho`") || msg.contains("`mu`"), "{msg}");
@@ -121,7 +140,10 @@ fn corrupted() {
     // Not JSON at all.
     let p = write("garbage.json", "\u{1}\u{2}PK not json");
     let (e, msg) = load_err(&p);
-    assert!(matches!(e, NnError::Corrupt { .. }) && msg.contains("not valid JSON"), "{msg}");
+    assert!(
+        matches!(e, NnError::Corrupt { .. }) && msg.contains("not valid JSON"),
+        "{msg}"
+    );
     // Valid JSON, but not a model file.
     let p = write("other.json", r#"{"hello": 1}"#);
     let (_, msg) = load_err(&p);
@@ -134,7 +156,10 @@ fn corrupted() {
         *x = if f == 0.0 { 1.0 } else { 2.0 * f }.into();
     });
     let (e, msg) = load_err(&p);
-    assert!(matches!(e, NnError::Corrupt { .. }) && msg.contains("checksum"), "{msg}");
+    assert!(
+        matches!(e, NnError::Corrupt { .. }) && msg.contains("checksum"),
+        "{msg}"
+    );
     // A missing field.
     let p = edited("no-normalization.json", |v| {
         v.as_object_mut().unwrap().remove("normalization");
@@ -142,7 +167,9 @@ fn corrupted() {
     let (_, msg) = load_err(&p);
     assert!(msg.contains("normalization"), "{msg}");
     // An unknown config field.
-    let p = edited("unknown-field.json", |v| v["config"]["dropout"] = 0.5.into());
+    let p = edited("unknown-field.json", |v| {
+        v["config"]["dropout"] = 0.5.into()
+    });
     let (_, msg) = load_err(&p);
     assert!(msg.contains("dropout"), "{msg}");
     // A non-finite value smuggled in as null.

@@ -18,6 +18,10 @@ fn bnn_is_calibrated_and_beats_the_mean_on_known_noise() {
     let (bnn, report) = train_bnn_with_validation(&s.train, &s.validation, &cfg).unwrap();
     let m = evaluate(&bnn, &s.test).unwrap();
     let mean = evaluate(&ConstantPredictor::fit(&s.train, Label::Simulated), &s.test).unwrap();
+    println!(
+        "BNN: MAE {:.3} W, coverage {:.3}, epochs {} (best {}); mean predictor MAE {:.3} W",
+        m.mae_w, m.coverage_95, report.epochs, report.best_epoch, mean.mae_w
+    );
     assert!(m.n > 300, "held-out knots: {}", m.n);
     assert!(
         (0.90..=0.99).contains(&m.coverage_95),
@@ -33,5 +37,9 @@ fn bnn_is_calibrated_and_beats_the_mean_on_known_noise() {
         mean.mae_w
     );
     // The noise sets a floor: a Gaussian's MAE is 0.8 std; no model can be far below.
-    assert!(m.mae_w > 0.7 * noise_std_w, "MAE {:.2} W is below the noise floor", m.mae_w);
+    assert!(
+        m.mae_w > 0.7 * noise_std_w,
+        "MAE {:.2} W is below the noise floor",
+        m.mae_w
+    );
 }

@@ -39,7 +39,7 @@ fn synthetic_dataset_hash_is_stable() {
     assert_eq!(d.hash(), GOLDEN);
 }
 
-const GOLDEN: &str = "GOLDEN_PLACEHOLDER";
+const GOLDEN: &str = "4863052c7d3264b68783f3f86a918b075f9c97e2a46e67310ebcc4b6cf544d60";
 
 #[test]
 fn read_errors_name_file_line_and_column() {
@@ -52,9 +52,15 @@ fn read_errors_name_file_line_and_column() {
     let p = tmp("bad.csv");
     std::fs::write(&p, lines.join("\n")).unwrap();
     let e = Dataset::read_csv(&p).unwrap_err();
-    assert!(matches!(&e, NnError::Csv { line: 4, column, .. } if column == "climb_rate_mps"), "{e}");
+    assert!(
+        matches!(&e, NnError::Csv { line: 4, column, .. } if column == "climb_rate_mps"),
+        "{e}"
+    );
     let msg = e.to_string();
-    assert!(msg.contains(&format!("{}:4", p.display())) && msg.contains("`fast`"), "{msg}");
+    assert!(
+        msg.contains(&format!("{}:4", p.display())) && msg.contains("`fast`"),
+        "{msg}"
+    );
     let e = Dataset::read_csv(tmp("missing.csv")).unwrap_err();
     assert!(matches!(e, NnError::Io { .. }), "{e}");
 }
@@ -68,7 +74,11 @@ fn rebuilt_knots_reproduce_the_stored_features() {
         knot_features(&knots, &mut f).unwrap();
         for (a, s) in f.iter().zip(traj) {
             for (x, y) in a.to_array().iter().zip(s.features.to_array()) {
-                assert!((x - y).abs() <= 1e-9 * y.abs().max(1.0), "{a:?} vs {:?}", s.features);
+                assert!(
+                    (x - y).abs() <= 1e-9 * y.abs().max(1.0),
+                    "{a:?} vs {:?}",
+                    s.features
+                );
             }
         }
     }

@@ -7,10 +7,17 @@ use aeps_nn::{ConstantPredictor, GnnTrainConfig, Label, evaluate, train_gnn_with
 
 fn check(data: &aeps_nn::Dataset, what: &str) {
     let s = common::split(data, 4);
-    let (gnn, report) =
-        train_gnn_with_validation(&s.train, &s.validation, &GnnTrainConfig::default()).unwrap();
+    let cfg = GnnTrainConfig {
+        max_epochs: 400,
+        ..GnnTrainConfig::default()
+    };
+    let (gnn, report) = train_gnn_with_validation(&s.train, &s.validation, &cfg).unwrap();
     let m = evaluate(&gnn, &s.test).unwrap();
     let mean = evaluate(&ConstantPredictor::fit(&s.train, Label::Simulated), &s.test).unwrap();
+    println!(
+        "{what}: GNN MAE {:.3} W, coverage {:.3}, epochs {}; mean predictor MAE {:.3} W",
+        m.mae_w, m.coverage_95, report.epochs, mean.mae_w
+    );
     assert!(
         m.mae_w < 0.25 * mean.mae_w,
         "{what}: GNN MAE {:.2} W vs mean predictor {:.2} W after {} epochs",

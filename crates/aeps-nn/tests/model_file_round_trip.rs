@@ -17,7 +17,10 @@ fn predict_bits(p: &dyn PowerPredictor, plans: &[Vec<Knot>]) -> Vec<u64> {
     for plan in plans {
         let mut out = vec![PowerEstimate::default(); plan.len()];
         let s = p.predict(plan, &mut out).unwrap();
-        bits.extend(out.iter().flat_map(|e| [e.mean_w.to_bits(), e.std_w.to_bits()]));
+        bits.extend(
+            out.iter()
+                .flat_map(|e| [e.mean_w.to_bits(), e.std_w.to_bits()]),
+        );
         bits.extend([s.mean_w.to_bits(), s.peak_w.to_bits(), s.energy_j.to_bits()]);
     }
     bits

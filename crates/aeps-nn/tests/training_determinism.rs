@@ -12,7 +12,10 @@ fn profile_bits(p: &dyn PowerPredictor, data: &aeps_nn::Dataset) -> Vec<u64> {
         let knots = reconstruct_knots(traj);
         let mut out = vec![PowerEstimate::default(); knots.len()];
         p.predict(&knots, &mut out).unwrap();
-        bits.extend(out.iter().flat_map(|e| [e.mean_w.to_bits(), e.std_w.to_bits()]));
+        bits.extend(
+            out.iter()
+                .flat_map(|e| [e.mean_w.to_bits(), e.std_w.to_bits()]),
+        );
     }
     bits
 }
@@ -64,7 +67,10 @@ fn training_inside_a_busy_rayon_pool_changes_nothing() {
         ..BnnTrainConfig::default()
     };
     let alone = train_bnn(&data, &cfg).unwrap().0.weights_sha256();
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap();
     let (x, y) = pool.install(|| {
         rayon::join(
             || train_bnn(&data, &cfg).unwrap().0.weights_sha256(),

@@ -2,8 +2,8 @@
 #![allow(dead_code, reason = "each test binary uses part of the helpers")]
 
 use aeps_nn::{
-    BnnPredictor, BnnTrainConfig, Dataset, DatasetSplit, GnnPredictor, GnnTrainConfig,
-    SplitConfig, SyntheticConfig,
+    BnnPredictor, BnnTrainConfig, Dataset, DatasetSplit, GnnPredictor, GnnTrainConfig, SplitConfig,
+    SyntheticConfig,
 };
 
 /// Synthetic data where the power is a function of the per-knot features plus the
