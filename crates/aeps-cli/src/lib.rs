@@ -9,3 +9,4 @@ pub mod report;
 pub mod run;
 pub mod schema;
 pub mod stats;
+pub mod train;

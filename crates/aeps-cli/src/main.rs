@@ -34,6 +34,11 @@ enum AblationArg {
 
 #[derive(Clone, Copy, ValueEnum)]
 enum PredictorArg {
+    /// The Bayesian MLP (default model: models/bnn.json).
+    Bnn,
+    /// The GNN (default model: models/gnn.json).
+    Gnn,
+    /// The physics model with a stated model error.
     Physics,
 }
 
@@ -59,8 +64,11 @@ enum Command {
         #[arg(long, value_enum, default_value_t = CaseArg::Both)]
         case: CaseArg,
         /// Predictor of the AEPS case.
-        #[arg(long, value_enum, default_value_t = PredictorArg::Physics)]
+        #[arg(long, value_enum, default_value_t = PredictorArg::Bnn)]
         predictor: PredictorArg,
+        /// Model file for --predictor bnn|gnn (default: the shipped models/bnn.json or models/gnn.json).
+        #[arg(long)]
+        model: Option<PathBuf>,
         /// AEPS ablation.
         #[arg(long, value_enum, default_value_t = AblationArg::None)]
         ablation: AblationArg,
@@ -76,6 +84,30 @@ enum Command {
         /// Print summary.json instead of the table.
         #[arg(long)]
         json: bool,
+    },
+    /// Generate a dataset from simulated missions, train the BNN and GNN, print the evaluation.
+    Train {
+        /// Scenario whose missions give the planned trajectories.
+        #[arg(long, default_value = "scenarios/high.toml")]
+        scenario: PathBuf,
+        /// Missions to label.
+        #[arg(long, default_value_t = 6)]
+        trials: u64,
+        /// Keep every n-th plan of a mission.
+        #[arg(long, default_value_t = 6)]
+        plan_stride: usize,
+        /// Training seed.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// BNN model file to write.
+        #[arg(long, default_value = "models/bnn.json")]
+        out: PathBuf,
+        /// GNN model file to write.
+        #[arg(long, default_value = "models/gnn.json")]
+        gnn_out: PathBuf,
+        /// Dataset CSV to write.
+        #[arg(long, default_value = "models/dataset.csv")]
+        dataset: PathBuf,
     },
     /// Validate a scenario (syntax, fields, ranges, physical feasibility) and print what it would run.
     Check {
@@ -142,7 +174,36 @@ fn main() -> ExitCode {
                 ExitCode::from(2)
             }
         },
-        Command::Run { scenario, trials, seed, threads, out, case, predictor: _, ablation, no_mcap, shard, force, json } => {
+        Command::Train { scenario, trials, plan_stride, seed, out, gnn_out, dataset } => {
+            let sc = match load_scenario(&scenario) {
+                Ok(s) => s,
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    return ExitCode::from(2);
+                }
+            };
+            for p in [&out, &gnn_out, &dataset] {
+                if let Some(d) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
+                    if let Err(e) = std::fs::create_dir_all(d) {
+                        eprintln!("error: cannot create {}: {e}", d.display());
+                        return ExitCode::from(2);
+                    }
+                }
+            }
+            let opts = aeps_cli::train::TrainOptions { trials, plan_stride, seed, label: aeps_nn::Label::Simulated };
+            match aeps_cli::train::train(&sc, &opts, &out, &gnn_out, &dataset) {
+                Ok(report) => {
+                    print!("{report}");
+                    println!("regenerate with: aeps-cli train --scenario {} --trials {trials} --plan-stride {plan_stride} --seed {seed}", scenario.display());
+                    ExitCode::SUCCESS
+                }
+                Err(e) => {
+                    eprintln!("error: {e:#}");
+                    ExitCode::from(2)
+                }
+            }
+        }
+        Command::Run { scenario, trials, seed, threads, out, case, predictor, model, ablation, no_mcap, shard, force, json } => {
             let mut sc = match load_scenario(&scenario) {
                 Ok(s) => s,
                 Err(e) => {
@@ -189,7 +250,18 @@ fn main() -> ExitCode {
                 shard,
                 force,
                 progress: std::io::stderr().is_terminal(),
+                model: match predictor {
+                    PredictorArg::Physics => None,
+                    PredictorArg::Bnn => Some(model.unwrap_or_else(|| PathBuf::from("models/bnn.json"))),
+                    PredictorArg::Gnn => Some(model.unwrap_or_else(|| PathBuf::from("models/gnn.json"))),
+                },
             };
+            if let Some(m) = &opts.model {
+                if !m.exists() {
+                    eprintln!("error: predictor model {} not found: build it with `aeps-cli train --out {}`, or run with --predictor physics", m.display(), m.display());
+                    return ExitCode::from(2);
+                }
+            }
             // SIGINT / SIGTERM: finish the missions in flight, start no new ones, leave a
             // partial summary and exit with 3.
             let _ = ctrlc::set_handler(|| {

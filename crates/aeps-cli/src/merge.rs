@@ -435,6 +435,7 @@ fn stand_in(h: &RunHeader, mcap: bool) -> Result<(Scenario, RunOptions)> {
         shard: h.shard,
         force: false,
         progress: false,
+        model: None,
     };
     Ok((sc, opts))
 }

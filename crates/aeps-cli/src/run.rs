@@ -44,6 +44,8 @@ pub struct RunOptions {
     pub force: bool,
     /// Show a progress bar (on a terminal).
     pub progress: bool,
+    /// Learned predictor file for the AEPS case (None: the physics predictor).
+    pub model: Option<PathBuf>,
 }
 
 /// The metrics aggregated per case, in summary order.
@@ -270,7 +272,13 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
 
 /// Fly one mission, with its MCAP log if asked.
 fn fly(sc: &Scenario, opts: &RunOptions, trial: u64, case: Case) -> Result<MissionResult> {
-    let spec = MissionSpec { scenario: sc, case, trial, ablation: opts.ablation, predictor: None, inject_fault_at_s: None };
+    // Each mission loads its own copy of the model (a small file): predictors are
+    // `Send`, not shared between threads, and loading is deterministic.
+    let learned = match (&opts.model, case) {
+        (Some(path), Case::Aeps) => Some(aeps_nn::load_predictor(path).with_context(|| format!("loading {}", path.display()))?),
+        _ => None,
+    };
+    let spec = MissionSpec { scenario: sc, case, trial, ablation: opts.ablation, predictor: learned.as_deref(), inject_fault_at_s: None };
     if opts.mcap {
         let path = opts.out.join(mcap_name(trial, case));
         let options = McapLogOptions { uav_size_m: sc.airframe.size_m, ..McapLogOptions::default() };
@@ -292,7 +300,15 @@ pub fn run(sc: &Scenario, opts: &RunOptions) -> Result<Summary> {
     let (k, n) = opts.shard;
     let jobs: Vec<(u64, Case)> = (0..opts.trials).filter(|t| t % n == k - 1).flat_map(|t| opts.cases.iter().map(move |c| (t, *c))).collect();
     let planned = jobs.len();
-    let predictor = "physics";
+    let predictor_name = match (&opts.model, opts.ablation) {
+        (_, Ablation::Oracle) => "oracle".to_string(),
+        (_, Ablation::PhysicsPredictor) | (None, _) => "physics".to_string(),
+        (Some(p), _) => format!("{} ({})", aeps_nn::model_kind(p).map(|k| format!("{k:?}").to_lowercase()).unwrap_or_else(|_| "model".into()), p.display()),
+    };
+    let predictor = predictor_name.as_str();
+    if let Some(p) = &opts.model {
+        aeps_nn::load_predictor(p).with_context(|| format!("loading the predictor model {}", p.display()))?;
+    }
     let pool = rayon::ThreadPoolBuilder::new().num_threads(opts.threads).build().context("cannot start worker threads")?;
     let bar = if opts.progress {
         let b = indicatif::ProgressBar::new(planned as u64);

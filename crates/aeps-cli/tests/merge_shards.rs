@@ -41,6 +41,7 @@ fn opts(out: &Path, trials: u64, shard: (u64, u64), mcap: bool) -> RunOptions {
         shard,
         force: true,
         progress: false,
+        model: None,
     }
 }
 

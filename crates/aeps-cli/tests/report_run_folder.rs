@@ -42,6 +42,7 @@ fn fly(out: &Path, trials: u64, mcap: bool) {
         shard: (1, 1),
         force: true,
         progress: false,
+        model: None,
     };
     run(&short_scenario(), &opts).unwrap();
 }

@@ -27,6 +27,7 @@ fn opts(out: PathBuf, threads: usize, mcap: bool) -> RunOptions {
         shard: (1, 1),
         force: true,
         progress: false,
+        model: None,
     }
 }
 
