@@ -10,7 +10,11 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(name = "aeps-cli", version, about = "AEPS: power-aware UAV agility, paired normal vs AEPS Monte-Carlo missions")]
+#[command(
+    name = "aeps-cli",
+    version,
+    about = "AEPS: power-aware UAV agility, paired normal vs AEPS Monte-Carlo missions"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -139,9 +143,17 @@ enum Command {
 }
 
 fn parse_shard(s: &str) -> Result<(u64, u64), String> {
-    let (k, n) = s.split_once('/').ok_or_else(|| format!("--shard {s}: expected K/N, e.g. 1/4"))?;
-    let k: u64 = k.trim().parse().map_err(|_| format!("--shard {s}: K must be a whole number"))?;
-    let n: u64 = n.trim().parse().map_err(|_| format!("--shard {s}: N must be a whole number"))?;
+    let (k, n) = s
+        .split_once('/')
+        .ok_or_else(|| format!("--shard {s}: expected K/N, e.g. 1/4"))?;
+    let k: u64 = k
+        .trim()
+        .parse()
+        .map_err(|_| format!("--shard {s}: K must be a whole number"))?;
+    let n: u64 = n
+        .trim()
+        .parse()
+        .map_err(|_| format!("--shard {s}: N must be a whole number"))?;
     if n == 0 || k == 0 || k > n {
         return Err(format!("--shard {s}: need 1 <= K <= N"));
     }
@@ -158,15 +170,36 @@ fn main() -> ExitCode {
             Ok(sc) => {
                 let hover = aeps_core::feasibility::check_hover_feasible(&sc.model, &sc.power);
                 println!("{}: ok", scenario.display());
-                println!("  scenario {} (master seed {}): {}", sc.name, sc.master_seed, sc.description);
+                println!(
+                    "  scenario {} (master seed {}): {}",
+                    sc.name, sc.master_seed, sc.description
+                );
                 if let Ok(h) = hover {
-                    println!("  hover {:.1} W, P_max {:.1} W (x{:.2}), bus peak {:.1} W", h.hover_w, h.p_max_w, h.ratio, sc.power.p_bus_peak_w());
+                    println!(
+                        "  hover {:.1} W, P_max {:.1} W (x{:.2}), bus peak {:.1} W",
+                        h.hover_w,
+                        h.p_max_w,
+                        h.ratio,
+                        sc.power.p_bus_peak_w()
+                    );
                 }
                 println!(
                     "  world {} m, {} vehicles, {} falling objects, {} other UAVs; route {} m at {} m",
-                    sc.world.size_m, sc.world.vehicle_count, sc.world.falling_object_count, sc.world.uav_count, sc.route.length_m, sc.route.altitude_m
+                    sc.world.size_m,
+                    sc.world.vehicle_count,
+                    sc.world.falling_object_count,
+                    sc.world.uav_count,
+                    sc.route.length_m,
+                    sc.route.altitude_m
                 );
-                println!("  lidar {} x {} rays at {} Hz, dt {} s, time limit {} s", sc.lidar.channels, sc.lidar.azimuth_steps, sc.lidar.rate_hz, sc.simulation.dt_s, sc.simulation.time_limit_s);
+                println!(
+                    "  lidar {} x {} rays at {} Hz, dt {} s, time limit {} s",
+                    sc.lidar.channels,
+                    sc.lidar.azimuth_steps,
+                    sc.lidar.rate_hz,
+                    sc.simulation.dt_s,
+                    sc.simulation.time_limit_s
+                );
                 ExitCode::SUCCESS
             }
             Err(e) => {
@@ -174,7 +207,15 @@ fn main() -> ExitCode {
                 ExitCode::from(2)
             }
         },
-        Command::Train { scenario, trials, plan_stride, seed, out, gnn_out, dataset } => {
+        Command::Train {
+            scenario,
+            trials,
+            plan_stride,
+            seed,
+            out,
+            gnn_out,
+            dataset,
+        } => {
             let sc = match load_scenario(&scenario) {
                 Ok(s) => s,
                 Err(e) => {
@@ -183,18 +224,26 @@ fn main() -> ExitCode {
                 }
             };
             for p in [&out, &gnn_out, &dataset] {
-                if let Some(d) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
-                    if let Err(e) = std::fs::create_dir_all(d) {
-                        eprintln!("error: cannot create {}: {e}", d.display());
-                        return ExitCode::from(2);
-                    }
+                if let Some(d) = p.parent().filter(|d| !d.as_os_str().is_empty())
+                    && let Err(e) = std::fs::create_dir_all(d)
+                {
+                    eprintln!("error: cannot create {}: {e}", d.display());
+                    return ExitCode::from(2);
                 }
             }
-            let opts = aeps_cli::train::TrainOptions { trials, plan_stride, seed, label: aeps_nn::Label::Simulated };
+            let opts = aeps_cli::train::TrainOptions {
+                trials,
+                plan_stride,
+                seed,
+                label: aeps_nn::Label::Simulated,
+            };
             match aeps_cli::train::train(&sc, &opts, &out, &gnn_out, &dataset) {
                 Ok(report) => {
                     print!("{report}");
-                    println!("regenerate with: aeps-cli train --scenario {} --trials {trials} --plan-stride {plan_stride} --seed {seed}", scenario.display());
+                    println!(
+                        "regenerate with: aeps-cli train --scenario {} --trials {trials} --plan-stride {plan_stride} --seed {seed}",
+                        scenario.display()
+                    );
                     ExitCode::SUCCESS
                 }
                 Err(e) => {
@@ -203,7 +252,21 @@ fn main() -> ExitCode {
                 }
             }
         }
-        Command::Run { scenario, trials, seed, threads, out, case, predictor, model, ablation, no_mcap, shard, force, json } => {
+        Command::Run {
+            scenario,
+            trials,
+            seed,
+            threads,
+            out,
+            case,
+            predictor,
+            model,
+            ablation,
+            no_mcap,
+            shard,
+            force,
+            json,
+        } => {
             let mut sc = match load_scenario(&scenario) {
                 Ok(s) => s,
                 Err(e) => {
@@ -227,7 +290,9 @@ fn main() -> ExitCode {
                 f.master_seed = s;
                 sc.file = f;
             }
-            let threads = threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())).clamp(1, 1024);
+            let threads = threads
+                .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+                .clamp(1, 1024);
             let opts = RunOptions {
                 scenario_path: scenario.clone(),
                 trials,
@@ -252,31 +317,49 @@ fn main() -> ExitCode {
                 progress: std::io::stderr().is_terminal(),
                 model: match predictor {
                     PredictorArg::Physics => None,
-                    PredictorArg::Bnn => Some(model.unwrap_or_else(|| PathBuf::from("models/bnn.json"))),
-                    PredictorArg::Gnn => Some(model.unwrap_or_else(|| PathBuf::from("models/gnn.json"))),
+                    PredictorArg::Bnn => {
+                        Some(model.unwrap_or_else(|| PathBuf::from("models/bnn.json")))
+                    }
+                    PredictorArg::Gnn => {
+                        Some(model.unwrap_or_else(|| PathBuf::from("models/gnn.json")))
+                    }
                 },
             };
-            if let Some(m) = &opts.model {
-                if !m.exists() {
-                    eprintln!("error: predictor model {} not found: build it with `aeps-cli train --out {}`, or run with --predictor physics", m.display(), m.display());
-                    return ExitCode::from(2);
-                }
+            if let Some(m) = &opts.model
+                && !m.exists()
+            {
+                eprintln!(
+                    "error: predictor model {} not found: build it with `aeps-cli train --out {}`, or run with --predictor physics",
+                    m.display(),
+                    m.display()
+                );
+                return ExitCode::from(2);
             }
             // SIGINT / SIGTERM: finish the missions in flight, start no new ones, leave a
             // partial summary and exit with 3.
             let _ = ctrlc::set_handler(|| {
                 aeps_cli::run::INTERRUPTED.store(true, std::sync::atomic::Ordering::SeqCst);
-                eprintln!("interrupted: finishing the missions in flight; the summary will say it is partial");
+                eprintln!(
+                    "interrupted: finishing the missions in flight; the summary will say it is partial"
+                );
             });
             match run(&sc, &opts) {
                 Ok(summary) if summary.partial => {
                     print!("{}", table(&summary));
-                    eprintln!("interrupted: {} of {} missions finished; partial results in {}", summary.missions_done, summary.missions_planned, opts.out.display());
+                    eprintln!(
+                        "interrupted: {} of {} missions finished; partial results in {}",
+                        summary.missions_done,
+                        summary.missions_planned,
+                        opts.out.display()
+                    );
                     ExitCode::from(3)
                 }
                 Ok(summary) => {
                     if json {
-                        println!("{}", serde_json::to_string_pretty(&summary).unwrap_or_default());
+                        println!(
+                            "{}",
+                            serde_json::to_string_pretty(&summary).unwrap_or_default()
+                        );
                     } else {
                         print!("{}", table(&summary));
                         println!("\noutputs in {}", opts.out.display());
@@ -289,27 +372,43 @@ fn main() -> ExitCode {
                 }
             }
         }
-        Command::Report { run_dir, missions } => match aeps_cli::report::report(&aeps_cli::report::ReportOptions { run_dir, missions }) {
-            Ok(r) => {
-                for n in &r.notes {
-                    println!("note: {n}");
+        Command::Report { run_dir, missions } => {
+            match aeps_cli::report::report(&aeps_cli::report::ReportOptions { run_dir, missions }) {
+                Ok(r) => {
+                    for n in &r.notes {
+                        println!("note: {n}");
+                    }
+                    for f in &r.files {
+                        println!("{}", r.dir.join(f).display());
+                    }
+                    ExitCode::SUCCESS
                 }
-                for f in &r.files {
-                    println!("{}", r.dir.join(f).display());
+                Err(e) => {
+                    eprintln!("error: {e:#}");
+                    ExitCode::from(2)
                 }
-                ExitCode::SUCCESS
             }
-            Err(e) => {
-                eprintln!("error: {e:#}");
-                ExitCode::from(2)
-            }
-        },
-        Command::Merge { out_dir, shard_dirs, force } => {
-            let opts = aeps_cli::merge::MergeOptions { out: out_dir, shards: shard_dirs, force };
+        }
+        Command::Merge {
+            out_dir,
+            shard_dirs,
+            force,
+        } => {
+            let opts = aeps_cli::merge::MergeOptions {
+                out: out_dir,
+                shards: shard_dirs,
+                force,
+            };
             match aeps_cli::merge::merge(&opts) {
                 Ok(m) => {
                     print!("{}", table(&m.summary));
-                    println!("\nmerged {} shards into {} ({} MCAP logs linked, {} copied)", opts.shards.len(), opts.out.display(), m.mcap_linked, m.mcap_copied);
+                    println!(
+                        "\nmerged {} shards into {} ({} MCAP logs linked, {} copied)",
+                        opts.shards.len(),
+                        opts.out.display(),
+                        m.mcap_linked,
+                        m.mcap_copied
+                    );
                     ExitCode::SUCCESS
                 }
                 Err(e) => {

@@ -82,7 +82,13 @@ pub fn metric(r: &MissionResult, name: &str) -> f64 {
         "power_peak_w" => r.power_peak_w,
         "agility" => r.agility,
         "duration_s" => r.duration_s,
-        "duration_success_s" => if r.outcome == Outcome::Success { r.duration_s } else { f64::NAN },
+        "duration_success_s" => {
+            if r.outcome == Outcome::Success {
+                r.duration_s
+            } else {
+                f64::NAN
+            }
+        }
         "time_above_p_max_s" => r.time_above_p_max_s,
         "unmet_energy_j" => r.unmet_energy_j,
         "cap_soc_at_manoeuvre" => r.cap_soc_at_manoeuvre,
@@ -159,12 +165,23 @@ fn paper_figures(name: &str) -> PaperFigures {
     } else {
         None
     };
-    PaperFigures { safety_change: 0.5816, complexity_change: 0.8486, agility_change: 0.4025, duration_change }
+    PaperFigures {
+        safety_change: 0.5816,
+        complexity_change: 0.8486,
+        agility_change: 0.4025,
+        duration_change,
+    }
 }
 
 /// Build the summary from the results finished so far.
 #[must_use]
-pub fn summarize(sc: &Scenario, opts: &RunOptions, results: &BTreeMap<(u64, Case), MissionResult>, planned: usize, predictor: &str) -> Summary {
+pub fn summarize(
+    sc: &Scenario,
+    opts: &RunOptions,
+    results: &BTreeMap<(u64, Case), MissionResult>,
+    planned: usize,
+    predictor: &str,
+) -> Summary {
     let mut cases = BTreeMap::new();
     for case in &opts.cases {
         let rs: Vec<&MissionResult> = results.values().filter(|r| r.case == *case).collect();
@@ -173,16 +190,40 @@ pub fn summarize(sc: &Scenario, opts: &RunOptions, results: &BTreeMap<(u64, Case
         for r in &rs {
             *outcomes.entry(r.outcome.name().to_string()).or_insert(0) += 1;
         }
-        let metrics = METRICS.iter().map(|m| (m.to_string(), estimate(&rs.iter().map(|r| metric(r, m)).collect::<Vec<_>>()))).collect();
-        cases.insert(case.name().to_string(), CaseSummary { missions: rs.len(), success: wilson(k, rs.len()), outcomes, metrics });
+        let metrics = METRICS
+            .iter()
+            .map(|m| {
+                (
+                    m.to_string(),
+                    estimate(&rs.iter().map(|r| metric(r, m)).collect::<Vec<_>>()),
+                )
+            })
+            .collect();
+        cases.insert(
+            case.name().to_string(),
+            CaseSummary {
+                missions: rs.len(),
+                success: wilson(k, rs.len()),
+                outcomes,
+                metrics,
+            },
+        );
     }
     let mut relative_change = BTreeMap::new();
     if opts.cases.contains(&Case::Normal) && opts.cases.contains(&Case::Aeps) {
-        let trials: Vec<u64> = results.keys().map(|(t, _)| *t).collect::<std::collections::BTreeSet<_>>().into_iter().collect();
+        let trials: Vec<u64> = results
+            .keys()
+            .map(|(t, _)| *t)
+            .collect::<std::collections::BTreeSet<_>>()
+            .into_iter()
+            .collect();
         for (mi, m) in METRICS.iter().enumerate() {
             let (mut a, mut b) = (Vec::new(), Vec::new());
             for t in &trials {
-                if let (Some(n), Some(x)) = (results.get(&(*t, Case::Normal)), results.get(&(*t, Case::Aeps))) {
+                if let (Some(n), Some(x)) = (
+                    results.get(&(*t, Case::Normal)),
+                    results.get(&(*t, Case::Aeps)),
+                ) {
                     a.push(metric(n, m));
                     b.push(metric(x, m));
                 }
@@ -210,21 +251,65 @@ pub fn summarize(sc: &Scenario, opts: &RunOptions, results: &BTreeMap<(u64, Case
 
 /// Columns of trials.csv.
 pub const CSV_COLUMNS: [&str; 42] = [
-    "trial", "seed", "case", "outcome", "duration_s", "route_length_m", "route_done_m", "safety_min_m", "safety_static_m",
-    "safety_vehicle_m", "safety_falling_m", "safety_uav_m", "safety_dynamic_m", "curvature_mean_per_m", "curvature_var",
-    "curvature_max_per_m", "power_mean_w", "power_peak_w", "agility", "energy_fuel_cell_j", "energy_battery_j",
-    "energy_capacitor_j", "hydrogen_g", "unmet_energy_j", "time_above_p_max_s", "cap_soc_at_manoeuvre", "cap_soc_end",
-    "encounters", "avoidances", "fallbacks", "replans", "mode_clearance_mean_m", "mode_speed_mean_mps", "power_bound_steps",
-    "tilt_bound_steps", "smoother_solved", "smoother_failed", "predictor_mae_w", "detail", "mcap", "ablation", "scenario",
+    "trial",
+    "seed",
+    "case",
+    "outcome",
+    "duration_s",
+    "route_length_m",
+    "route_done_m",
+    "safety_min_m",
+    "safety_static_m",
+    "safety_vehicle_m",
+    "safety_falling_m",
+    "safety_uav_m",
+    "safety_dynamic_m",
+    "curvature_mean_per_m",
+    "curvature_var",
+    "curvature_max_per_m",
+    "power_mean_w",
+    "power_peak_w",
+    "agility",
+    "energy_fuel_cell_j",
+    "energy_battery_j",
+    "energy_capacitor_j",
+    "hydrogen_g",
+    "unmet_energy_j",
+    "time_above_p_max_s",
+    "cap_soc_at_manoeuvre",
+    "cap_soc_end",
+    "encounters",
+    "avoidances",
+    "fallbacks",
+    "replans",
+    "mode_clearance_mean_m",
+    "mode_speed_mean_mps",
+    "power_bound_steps",
+    "tilt_bound_steps",
+    "smoother_solved",
+    "smoother_failed",
+    "predictor_mae_w",
+    "detail",
+    "mcap",
+    "ablation",
+    "scenario",
 ];
 
 fn csv_field(s: &str) -> String {
-    if s.contains([',', '"', '\n']) { format!("\"{}\"", s.replace('"', "\"\"")) } else { s.to_string() }
+    if s.contains([',', '"', '\n']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
 }
 
 /// trials.csv text.
 #[must_use]
-pub fn trials_csv(sc: &Scenario, opts: &RunOptions, results: &BTreeMap<(u64, Case), MissionResult>) -> String {
+pub fn trials_csv(
+    sc: &Scenario,
+    opts: &RunOptions,
+    results: &BTreeMap<(u64, Case), MissionResult>,
+) -> String {
     let mut out = CSV_COLUMNS.join(",");
     out.push('\n');
     for r in results.values() {
@@ -232,7 +317,13 @@ pub fn trials_csv(sc: &Scenario, opts: &RunOptions, results: &BTreeMap<(u64, Cas
         let row: Vec<String> = CSV_COLUMNS
             .iter()
             .map(|c| match *c {
-                "mcap" => if opts.mcap { mcap_name(r.trial, r.case) } else { String::new() },
+                "mcap" => {
+                    if opts.mcap {
+                        mcap_name(r.trial, r.case)
+                    } else {
+                        String::new()
+                    }
+                }
                 "ablation" => format!("{:?}", opts.ablation).to_lowercase(),
                 "scenario" => csv_field(&sc.name),
                 "case" => r.case.name().to_string(),
@@ -262,11 +353,14 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("out");
     let tmp = dir.join(format!(".{name}.tmp"));
     {
-        let mut f = std::fs::File::create(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
-        f.write_all(bytes).with_context(|| format!("cannot write {}", tmp.display()))?;
+        let mut f = std::fs::File::create(&tmp)
+            .with_context(|| format!("cannot create {}", tmp.display()))?;
+        f.write_all(bytes)
+            .with_context(|| format!("cannot write {}", tmp.display()))?;
         f.sync_all().ok();
     }
-    std::fs::rename(&tmp, path).with_context(|| format!("cannot rename {} to {}", tmp.display(), path.display()))?;
+    std::fs::rename(&tmp, path)
+        .with_context(|| format!("cannot rename {} to {}", tmp.display(), path.display()))?;
     Ok(())
 }
 
@@ -275,19 +369,35 @@ fn fly(sc: &Scenario, opts: &RunOptions, trial: u64, case: Case) -> Result<Missi
     // Each mission loads its own copy of the model (a small file): predictors are
     // `Send`, not shared between threads, and loading is deterministic.
     let learned = match (&opts.model, case) {
-        (Some(path), Case::Aeps) => Some(aeps_nn::load_predictor(path).with_context(|| format!("loading {}", path.display()))?),
+        (Some(path), Case::Aeps) => Some(
+            aeps_nn::load_predictor(path).with_context(|| format!("loading {}", path.display()))?,
+        ),
         _ => None,
     };
-    let spec = MissionSpec { scenario: sc, case, trial, ablation: opts.ablation, predictor: learned.as_deref(), inject_fault_at_s: None };
+    let spec = MissionSpec {
+        scenario: sc,
+        case,
+        trial,
+        ablation: opts.ablation,
+        predictor: learned.as_deref(),
+        inject_fault_at_s: None,
+    };
     if opts.mcap {
         let path = opts.out.join(mcap_name(trial, case));
-        let options = McapLogOptions { uav_size_m: sc.airframe.size_m, ..McapLogOptions::default() };
-        let mut log = McapLogger::create_with_options(&path, options).with_context(|| format!("cannot create {}", path.display()))?;
-        let r = Mission::run(&spec, &mut log).with_context(|| format!("trial {trial} ({})", case.name()))?;
-        log.finish().with_context(|| format!("cannot finish {}", path.display()))?;
+        let options = McapLogOptions {
+            uav_size_m: sc.airframe.size_m,
+            ..McapLogOptions::default()
+        };
+        let mut log = McapLogger::create_with_options(&path, options)
+            .with_context(|| format!("cannot create {}", path.display()))?;
+        let r = Mission::run(&spec, &mut log)
+            .with_context(|| format!("trial {trial} ({})", case.name()))?;
+        log.finish()
+            .with_context(|| format!("cannot finish {}", path.display()))?;
         Ok(r)
     } else {
-        Ok(Mission::run(&spec, &mut NullObserver).with_context(|| format!("trial {trial} ({})", case.name()))?)
+        Ok(Mission::run(&spec, &mut NullObserver)
+            .with_context(|| format!("trial {trial} ({})", case.name()))?)
     }
 }
 
@@ -295,24 +405,43 @@ fn fly(sc: &Scenario, opts: &RunOptions, trial: u64, case: Case) -> Result<Missi
 pub fn run(sc: &Scenario, opts: &RunOptions) -> Result<Summary> {
     prepare_out(&opts.out, opts.force)?;
     if opts.mcap {
-        std::fs::create_dir_all(opts.out.join("mcap")).with_context(|| format!("cannot create {}/mcap", opts.out.display()))?;
+        std::fs::create_dir_all(opts.out.join("mcap"))
+            .with_context(|| format!("cannot create {}/mcap", opts.out.display()))?;
     }
     let (k, n) = opts.shard;
-    let jobs: Vec<(u64, Case)> = (0..opts.trials).filter(|t| t % n == k - 1).flat_map(|t| opts.cases.iter().map(move |c| (t, *c))).collect();
+    let jobs: Vec<(u64, Case)> = (0..opts.trials)
+        .filter(|t| t % n == k - 1)
+        .flat_map(|t| opts.cases.iter().map(move |c| (t, *c)))
+        .collect();
     let planned = jobs.len();
     let predictor_name = match (&opts.model, opts.ablation) {
         (_, Ablation::Oracle) => "oracle".to_string(),
         (_, Ablation::PhysicsPredictor) | (None, _) => "physics".to_string(),
-        (Some(p), _) => format!("{} ({})", aeps_nn::model_kind(p).map(|k| format!("{k:?}").to_lowercase()).unwrap_or_else(|_| "model".into()), p.display()),
+        (Some(p), _) => format!(
+            "{} ({})",
+            aeps_nn::model_kind(p)
+                .map(|k| format!("{k:?}").to_lowercase())
+                .unwrap_or_else(|_| "model".into()),
+            p.display()
+        ),
     };
     let predictor = predictor_name.as_str();
     if let Some(p) = &opts.model {
-        aeps_nn::load_predictor(p).with_context(|| format!("loading the predictor model {}", p.display()))?;
+        aeps_nn::load_predictor(p)
+            .with_context(|| format!("loading the predictor model {}", p.display()))?;
     }
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(opts.threads).build().context("cannot start worker threads")?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(opts.threads)
+        .build()
+        .context("cannot start worker threads")?;
     let bar = if opts.progress {
         let b = indicatif::ProgressBar::new(planned as u64);
-        b.set_style(indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} missions  {elapsed} elapsed, ~{eta} left  {msg}").unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()));
+        b.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{bar:40} {pos}/{len} missions  {elapsed} elapsed, ~{eta} left  {msg}",
+            )
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
         b
     } else {
         indicatif::ProgressBar::hidden()
@@ -336,7 +465,11 @@ pub fn run(sc: &Scenario, opts: &RunOptions) -> Result<Summary> {
         for (trial, case, r) in rx.iter() {
             match r {
                 Ok(res) => {
-                    bar.set_message(format!("last: trial {trial} {} {}", case.name(), res.outcome.name()));
+                    bar.set_message(format!(
+                        "last: trial {trial} {} {}",
+                        case.name(),
+                        res.outcome.name()
+                    ));
                     results.insert((trial, case), res);
                     if let Err(e) = write_outputs(sc, opts, &results, planned, predictor) {
                         first_error.get_or_insert(e);
@@ -358,7 +491,10 @@ pub fn run(sc: &Scenario, opts: &RunOptions) -> Result<Summary> {
         "missions": results.len(),
         "missions_per_s": results.len() as f64 / started.elapsed().as_secs_f64().max(1e-9),
     });
-    write_atomic(&opts.out.join("run.json"), serde_json::to_string_pretty(&run_json)?.as_bytes())?;
+    write_atomic(
+        &opts.out.join("run.json"),
+        serde_json::to_string_pretty(&run_json)?.as_bytes(),
+    )?;
     write_outputs(sc, opts, &results, planned, predictor)?;
     if let Some(e) = first_error {
         return Err(e);
@@ -366,26 +502,45 @@ pub fn run(sc: &Scenario, opts: &RunOptions) -> Result<Summary> {
     Ok(summarize(sc, opts, &results, planned, predictor))
 }
 
-fn write_outputs(sc: &Scenario, opts: &RunOptions, results: &BTreeMap<(u64, Case), MissionResult>, planned: usize, predictor: &str) -> Result<()> {
+fn write_outputs(
+    sc: &Scenario,
+    opts: &RunOptions,
+    results: &BTreeMap<(u64, Case), MissionResult>,
+    planned: usize,
+    predictor: &str,
+) -> Result<()> {
     let s = summarize(sc, opts, results, planned, predictor);
     let mut json = serde_json::to_string_pretty(&s)?;
     json.push('\n');
     write_atomic(&opts.out.join("summary.json"), json.as_bytes())?;
-    write_atomic(&opts.out.join("trials.csv"), trials_csv(sc, opts, results).as_bytes())
+    write_atomic(
+        &opts.out.join("trials.csv"),
+        trials_csv(sc, opts, results).as_bytes(),
+    )
 }
 
 fn prepare_out(out: &Path, force: bool) -> Result<()> {
     if out.exists() {
-        let non_empty = std::fs::read_dir(out).with_context(|| format!("cannot read {}", out.display()))?.next().is_some();
+        let non_empty = std::fs::read_dir(out)
+            .with_context(|| format!("cannot read {}", out.display()))?
+            .next()
+            .is_some();
         if non_empty && !force {
-            bail!("output folder {} is not empty: pass --force to overwrite it, or choose another with --out", out.display());
+            bail!(
+                "output folder {} is not empty: pass --force to overwrite it, or choose another with --out",
+                out.display()
+            );
         }
     }
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))
 }
 
 fn pct(x: f64) -> String {
-    if x.is_finite() { format!("{:+.1} %", 100.0 * x) } else { "n/a".into() }
+    if x.is_finite() {
+        format!("{:+.1} %", 100.0 * x)
+    } else {
+        "n/a".into()
+    }
 }
 
 /// The printed table.
@@ -398,34 +553,97 @@ pub fn table(s: &Summary) -> String {
         s.scenario, s.master_seed, s.missions_done, s.missions_planned, s.ablation, s.predictor
     ));
     let rows: [(&str, &str, Option<f64>); 9] = [
-        ("safety S_min (m)", "safety_min_m", Some(s.paper.safety_change)),
-        ("curvature mean (1/m)", "curvature_mean_per_m", Some(s.paper.complexity_change)),
+        (
+            "safety S_min (m)",
+            "safety_min_m",
+            Some(s.paper.safety_change),
+        ),
+        (
+            "curvature mean (1/m)",
+            "curvature_mean_per_m",
+            Some(s.paper.complexity_change),
+        ),
         ("curvature var (1/m^2)", "curvature_var", None),
         ("power mean (W)", "power_mean_w", None),
         ("power peak (W)", "power_peak_w", None),
         ("agility A", "agility", Some(s.paper.agility_change)),
         ("duration (s)", "duration_s", None),
-        ("duration, successes (s)", "duration_success_s", s.paper.duration_change),
+        (
+            "duration, successes (s)",
+            "duration_success_s",
+            s.paper.duration_change,
+        ),
         ("cap SOC at manoeuvre", "cap_soc_at_manoeuvre", None),
     ];
-    o.push_str(&format!("{:<24} {:>26} {:>26} {:>28} {:>9}\n", "metric", "normal mean [95% CI]", "aeps mean [95% CI]", "AEPS vs normal [95% CI]", "paper"));
+    o.push_str(&format!(
+        "{:<24} {:>26} {:>26} {:>28} {:>9}\n",
+        "metric", "normal mean [95% CI]", "aeps mean [95% CI]", "AEPS vs normal [95% CI]", "paper"
+    ));
     let cell = |case: &str, m: &str| {
-        s.cases.get(case).and_then(|c| c.metrics.get(m)).map_or("-".to_string(), |e| {
-            if e.n == 0 { "n/a".into() } else { format!("{:.3} [{:.3}, {:.3}]", e.mean, e.ci_low, e.ci_high) }
-        })
+        s.cases
+            .get(case)
+            .and_then(|c| c.metrics.get(m))
+            .map_or("-".to_string(), |e| {
+                if e.n == 0 {
+                    "n/a".into()
+                } else {
+                    format!("{:.3} [{:.3}, {:.3}]", e.mean, e.ci_low, e.ci_high)
+                }
+            })
     };
     for (label, m, paper) in rows {
-        let rc = s.relative_change.get(m).map_or("-".to_string(), |r| format!("{} [{}, {}]", pct(r.change), pct(r.ci_low), pct(r.ci_high)));
-        o.push_str(&format!("{label:<24} {:>26} {:>26} {:>28} {:>9}\n", cell("normal", m), cell("aeps", m), rc, paper.map_or("-".into(), pct)));
+        let rc = s.relative_change.get(m).map_or("-".to_string(), |r| {
+            format!("{} [{}, {}]", pct(r.change), pct(r.ci_low), pct(r.ci_high))
+        });
+        o.push_str(&format!(
+            "{label:<24} {:>26} {:>26} {:>28} {:>9}\n",
+            cell("normal", m),
+            cell("aeps", m),
+            rc,
+            paper.map_or("-".into(), pct)
+        ));
     }
-    for (label, m) in [("duration median (s)", "duration_s")] {
-        let med = |c: &str| s.cases.get(c).and_then(|x| x.metrics.get(m)).map_or("-".into(), |e| format!("{:.2}", e.median));
-        o.push_str(&format!("{label:<24} {:>26} {:>26}\n", med("normal"), med("aeps")));
-    }
-    let succ = |c: &str| s.cases.get(c).map_or("-".into(), |x| format!("{}/{} [{:.2}, {:.2}]", x.success.k, x.success.n, x.success.ci_low, x.success.ci_high));
-    o.push_str(&format!("{:<24} {:>26} {:>26}\n", "success (Wilson 95%)", succ("normal"), succ("aeps")));
-    let outc = |c: &str| s.cases.get(c).map_or("-".into(), |x| x.outcomes.iter().map(|(k, v)| format!("{k} {v}")).collect::<Vec<_>>().join(", "));
-    o.push_str(&format!("{:<24} {:>26} {:>26}\n", "outcomes", outc("normal"), outc("aeps")));
+    let med = |c: &str| {
+        s.cases
+            .get(c)
+            .and_then(|x| x.metrics.get("duration_s"))
+            .map_or("-".into(), |e| format!("{:.2}", e.median))
+    };
+    o.push_str(&format!(
+        "{:<24} {:>26} {:>26}\n",
+        "duration median (s)",
+        med("normal"),
+        med("aeps")
+    ));
+    let succ = |c: &str| {
+        s.cases.get(c).map_or("-".into(), |x| {
+            format!(
+                "{}/{} [{:.2}, {:.2}]",
+                x.success.k, x.success.n, x.success.ci_low, x.success.ci_high
+            )
+        })
+    };
+    o.push_str(&format!(
+        "{:<24} {:>26} {:>26}\n",
+        "success (Wilson 95%)",
+        succ("normal"),
+        succ("aeps")
+    ));
+    let outc = |c: &str| {
+        s.cases.get(c).map_or("-".into(), |x| {
+            x.outcomes
+                .iter()
+                .map(|(k, v)| format!("{k} {v}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        })
+    };
+    o.push_str(&format!(
+        "{:<24} {:>26} {:>26}\n",
+        "outcomes",
+        outc("normal"),
+        outc("aeps")
+    ));
     o.push_str("\nRelative change is mean(AEPS) / mean(normal) - 1 over paired trials, 95 % paired bootstrap (2000 resamples).\n");
     o.push_str("The paper's own percentages do not all follow from its printed means (3.18 vs 2.95 safety is +7.8 %, printed +9.84 %).\n");
     o

@@ -26,8 +26,9 @@ pub struct Estimate {
 #[must_use]
 pub fn t_975(df: usize) -> f64 {
     const TABLE: [f64; 30] = [
-        12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160, 2.145, 2.131, 2.120,
-        2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056, 2.052, 2.048, 2.045, 2.042,
+        12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160,
+        2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056,
+        2.052, 2.048, 2.045, 2.042,
     ];
     match df {
         0 => f64::NAN,
@@ -42,15 +43,41 @@ pub fn estimate(values: &[f64]) -> Estimate {
     let mut v: Vec<f64> = values.iter().copied().filter(|x| x.is_finite()).collect();
     let n = v.len();
     if n == 0 {
-        return Estimate { n, mean: f64::NAN, median: f64::NAN, std: f64::NAN, ci_low: f64::NAN, ci_high: f64::NAN };
+        return Estimate {
+            n,
+            mean: f64::NAN,
+            median: f64::NAN,
+            std: f64::NAN,
+            ci_low: f64::NAN,
+            ci_high: f64::NAN,
+        };
     }
     v.sort_by(f64::total_cmp);
     let mean = v.iter().sum::<f64>() / n as f64;
-    let median = if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) };
-    let var = if n > 1 { v.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() / (n - 1) as f64 } else { 0.0 };
+    let median = if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    };
+    let var = if n > 1 {
+        v.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() / (n - 1) as f64
+    } else {
+        0.0
+    };
     let std = var.sqrt();
-    let half = if n > 1 { t_975(n - 1) * std / (n as f64).sqrt() } else { f64::NAN };
-    Estimate { n, mean, median, std, ci_low: mean - half, ci_high: mean + half }
+    let half = if n > 1 {
+        t_975(n - 1) * std / (n as f64).sqrt()
+    } else {
+        f64::NAN
+    };
+    Estimate {
+        n,
+        mean,
+        median,
+        std,
+        ci_low: mean - half,
+        ci_high: mean + half,
+    }
 }
 
 /// A rate with its 95 % Wilson score interval.
@@ -72,7 +99,13 @@ pub struct Rate {
 #[must_use]
 pub fn wilson(k: usize, n: usize) -> Rate {
     if n == 0 {
-        return Rate { k, n, rate: f64::NAN, ci_low: f64::NAN, ci_high: f64::NAN };
+        return Rate {
+            k,
+            n,
+            rate: f64::NAN,
+            ci_low: f64::NAN,
+            ci_high: f64::NAN,
+        };
     }
     let z = 1.959_964f64;
     let nf = n as f64;
@@ -80,7 +113,13 @@ pub fn wilson(k: usize, n: usize) -> Rate {
     let den = 1.0 + z * z / nf;
     let centre = (p + z * z / (2.0 * nf)) / den;
     let half = z * (p * (1.0 - p) / nf + z * z / (4.0 * nf * nf)).sqrt() / den;
-    Rate { k, n, rate: p, ci_low: (centre - half).max(0.0), ci_high: (centre + half).min(1.0) }
+    Rate {
+        k,
+        n,
+        rate: p,
+        ci_low: (centre - half).max(0.0),
+        ci_high: (centre + half).min(1.0),
+    }
 }
 
 /// Relative change `mean(b) / mean(a) - 1` with a paired bootstrap interval.
@@ -100,7 +139,12 @@ pub struct RelativeChange {
 /// Pairs with a non-finite member are left out.
 #[must_use]
 pub fn paired_relative_change(a: &[f64], b: &[f64], resamples: usize, seed: u64) -> RelativeChange {
-    let pairs: Vec<(f64, f64)> = a.iter().zip(b).filter(|(x, y)| x.is_finite() && y.is_finite()).map(|(x, y)| (*x, *y)).collect();
+    let pairs: Vec<(f64, f64)> = a
+        .iter()
+        .zip(b)
+        .filter(|(x, y)| x.is_finite() && y.is_finite())
+        .map(|(x, y)| (*x, *y))
+        .collect();
     let n = pairs.len();
     let rel = |idx: &mut dyn Iterator<Item = usize>| {
         let (mut sa, mut sb) = (0.0, 0.0);
@@ -111,7 +155,12 @@ pub fn paired_relative_change(a: &[f64], b: &[f64], resamples: usize, seed: u64)
         if sa == 0.0 { f64::NAN } else { sb / sa - 1.0 }
     };
     if n == 0 {
-        return RelativeChange { pairs: 0, change: f64::NAN, ci_low: f64::NAN, ci_high: f64::NAN };
+        return RelativeChange {
+            pairs: 0,
+            change: f64::NAN,
+            ci_low: f64::NAN,
+            ci_high: f64::NAN,
+        };
     }
     let change = rel(&mut (0..n));
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
@@ -123,8 +172,19 @@ pub fn paired_relative_change(a: &[f64], b: &[f64], resamples: usize, seed: u64)
         .filter(|x| x.is_finite())
         .collect();
     boots.sort_by(f64::total_cmp);
-    let q = |p: f64| if boots.is_empty() { f64::NAN } else { boots[((boots.len() - 1) as f64 * p).round() as usize] };
-    RelativeChange { pairs: n, change, ci_low: q(0.025), ci_high: q(0.975) }
+    let q = |p: f64| {
+        if boots.is_empty() {
+            f64::NAN
+        } else {
+            boots[((boots.len() - 1) as f64 * p).round() as usize]
+        }
+    };
+    RelativeChange {
+        pairs: n,
+        change,
+        ci_low: q(0.025),
+        ci_high: q(0.975),
+    }
 }
 
 #[cfg(test)]
@@ -144,7 +204,10 @@ mod tests {
     fn wilson_matches_textbook() {
         // 8 of 10: Wilson 95 % interval (0.490, 0.943).
         let r = wilson(8, 10);
-        assert!((r.ci_low - 0.490).abs() < 1e-3 && (r.ci_high - 0.943).abs() < 1e-3, "{r:?}");
+        assert!(
+            (r.ci_low - 0.490).abs() < 1e-3 && (r.ci_high - 0.943).abs() < 1e-3,
+            "{r:?}"
+        );
     }
 
     #[test]

@@ -2,7 +2,10 @@
 //! the GNN, and print the evaluation table against the flown (simulated) power.
 
 use aeps_core::predictor::PhysicsPredictor;
-use aeps_nn::{BnnTrainConfig, Dataset, GnnTrainConfig, Label, SplitConfig, comparison_table, evaluate, paper_comparison, train_bnn_with_validation, train_gnn_with_validation};
+use aeps_nn::{
+    BnnTrainConfig, Dataset, GnnTrainConfig, Label, SplitConfig, comparison_table, evaluate,
+    paper_comparison, train_bnn_with_validation, train_gnn_with_validation,
+};
 use aeps_sim::scenario::Scenario;
 use anyhow::{Context, Result};
 use std::path::Path;
@@ -21,17 +24,42 @@ pub struct TrainOptions {
 }
 
 /// Generate, train, evaluate, save. Returns the printed report.
-pub fn train(sc: &Scenario, opts: &TrainOptions, out: &Path, gnn_out: &Path, dataset_out: &Path) -> Result<String> {
-    let samples = aeps_sim::dataset::generate(sc, 0..opts.trials, opts.plan_stride).context("generating the dataset")?;
+pub fn train(
+    sc: &Scenario,
+    opts: &TrainOptions,
+    out: &Path,
+    gnn_out: &Path,
+    dataset_out: &Path,
+) -> Result<String> {
+    let samples = aeps_sim::dataset::generate(sc, 0..opts.trials, opts.plan_stride)
+        .context("generating the dataset")?;
     let data = Dataset::new(samples).context("building the dataset")?;
-    data.write_csv(dataset_out).with_context(|| format!("writing {}", dataset_out.display()))?;
-    let split = data.split(&SplitConfig { seed: opts.seed, ..SplitConfig::default() }).context("splitting the dataset")?;
-    let bcfg = BnnTrainConfig { seed: opts.seed, label: opts.label, ..BnnTrainConfig::default() };
-    let (bnn, brep) = train_bnn_with_validation(&split.train, &split.validation, &bcfg).context("training the BNN")?;
-    let gcfg = GnnTrainConfig { seed: opts.seed, label: opts.label, ..GnnTrainConfig::default() };
-    let (gnn, grep) = train_gnn_with_validation(&split.train, &split.validation, &gcfg).context("training the GNN")?;
-    bnn.save(out).with_context(|| format!("saving {}", out.display()))?;
-    gnn.save(gnn_out).with_context(|| format!("saving {}", gnn_out.display()))?;
+    data.write_csv(dataset_out)
+        .with_context(|| format!("writing {}", dataset_out.display()))?;
+    let split = data
+        .split(&SplitConfig {
+            seed: opts.seed,
+            ..SplitConfig::default()
+        })
+        .context("splitting the dataset")?;
+    let bcfg = BnnTrainConfig {
+        seed: opts.seed,
+        label: opts.label,
+        ..BnnTrainConfig::default()
+    };
+    let (bnn, brep) = train_bnn_with_validation(&split.train, &split.validation, &bcfg)
+        .context("training the BNN")?;
+    let gcfg = GnnTrainConfig {
+        seed: opts.seed,
+        label: opts.label,
+        ..GnnTrainConfig::default()
+    };
+    let (gnn, grep) = train_gnn_with_validation(&split.train, &split.validation, &gcfg)
+        .context("training the GNN")?;
+    bnn.save(out)
+        .with_context(|| format!("saving {}", out.display()))?;
+    gnn.save(gnn_out)
+        .with_context(|| format!("saving {}", gnn_out.display()))?;
     let physics = PhysicsPredictor::new(sc.model);
     let eb = evaluate(&bnn, &split.test)?;
     let eg = evaluate(&gnn, &split.test)?;
@@ -57,8 +85,16 @@ pub fn train(sc: &Scenario, opts: &TrainOptions, out: &Path, gnn_out: &Path, dat
         grep.best_epoch
     ));
     r.push_str("held-out test set, errors against the flown (simulated) power:\n");
-    r.push_str(&comparison_table(&[("bnn", eb), ("gnn", eg), ("physics", ep)]));
+    r.push_str(&comparison_table(&[
+        ("bnn", eb),
+        ("gnn", eg),
+        ("physics", ep),
+    ]));
     r.push_str(&format!("\n{}\n", paper_comparison(&eb, &eg)));
-    r.push_str(&format!("models: {} (bnn), {} (gnn)\n", out.display(), gnn_out.display()));
+    r.push_str(&format!(
+        "models: {} (bnn), {} (gnn)\n",
+        out.display(),
+        gnn_out.display()
+    ));
     Ok(r)
 }

@@ -8,7 +8,9 @@ use aeps_sim::scenario::{Scenario, load_scenario};
 use std::path::{Path, PathBuf};
 
 fn scenario() -> Scenario {
-    let mut sc = load_scenario(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/high.toml")).expect("scenario");
+    let mut sc =
+        load_scenario(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/high.toml"))
+            .expect("scenario");
     // A shorter patrol keeps the test quick; everything else is the shipped scenario.
     sc.file.route.length_m = 120.0;
     sc
@@ -34,12 +36,20 @@ fn opts(out: PathBuf, threads: usize, mcap: bool) -> RunOptions {
 fn files(dir: &Path) -> Vec<(String, Vec<u8>)> {
     let mut out = Vec::new();
     for name in ["summary.json", "trials.csv"] {
-        out.push((name.to_string(), std::fs::read(dir.join(name)).expect("output file")));
+        out.push((
+            name.to_string(),
+            std::fs::read(dir.join(name)).expect("output file"),
+        ));
     }
-    let mut mcaps: Vec<_> = std::fs::read_dir(dir.join("mcap")).map(|d| d.map(|e| e.unwrap().path()).collect()).unwrap_or_default();
+    let mut mcaps: Vec<_> = std::fs::read_dir(dir.join("mcap"))
+        .map(|d| d.map(|e| e.unwrap().path()).collect())
+        .unwrap_or_default();
     mcaps.sort();
     for p in mcaps {
-        out.push((p.file_name().unwrap().to_string_lossy().into_owned(), std::fs::read(&p).unwrap()));
+        out.push((
+            p.file_name().unwrap().to_string_lossy().into_owned(),
+            std::fs::read(&p).unwrap(),
+        ));
     }
     out
 }

@@ -1,5 +1,10 @@
 //! One bus + strategy step, the power-motion relation, and a 40-knot physics prediction.
 
+#![allow(
+    missing_docs,
+    reason = "criterion_main! generates an undocumented main"
+)]
+
 use aeps_core::ems::ProfileView;
 use aeps_core::prelude::*;
 use criterion::{Criterion, criterion_group, criterion_main};

@@ -1,8 +1,14 @@
 //! Ray-casting throughput of the fast caster against rapier's query pipeline, a full
-//! lidar scan, and one `World::step`, in a generated default world.
+//! lidar scan, one `World::step`, one clearance query and one tracker update, in a
+//! generated default world.
+#![allow(
+    missing_docs,
+    reason = "criterion_group! generates an undocumented pub fn"
+)]
 
 use aeps_sim::lidar::{Lidar, LidarConfig};
 use aeps_sim::route::PatrolRoute;
+use aeps_sim::tracker::{Tracker, TrackerConfig};
 use aeps_sim::world::{UavHandle, World, WorldConfig};
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use std::hint::black_box;
@@ -35,7 +41,9 @@ fn rays(c: &mut Criterion) {
     let dirs: Vec<[f64; 3]> = (0..n as u32)
         .map(|i| lidar.ray_direction(i).expect("ray"))
         .collect();
-    let origins: Vec<[f64; 3]> = (0..8).map(|k| route.point_at_arc(50.0 * f64::from(k)).0).collect();
+    let origins: Vec<[f64; 3]> = (0..8)
+        .map(|k| route.point_at_arc(50.0 * f64::from(k)).0)
+        .collect();
     let mut g = c.benchmark_group("rays");
     g.throughput(Throughput::Elements((n * origins.len()) as u64));
     g.bench_function("fast_caster", |b| {
@@ -93,5 +101,30 @@ fn step(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, rays, step);
+fn tracker(c: &mut Criterion) {
+    let (world, route, _, _) = world();
+    let mut lidar = Lidar::new(LidarConfig::default()).expect("lidar");
+    // Ten scans along the route at 10 Hz and 5 m/s, replayed in a loop.
+    let scans: Vec<([f64; 3], Vec<[f64; 3]>)> = (0..10u64)
+        .map(|k| {
+            let p = route.point_at_arc(100.0 + 0.5 * k as f64).0;
+            lidar.scan(&world, p, 0.0, k, 1);
+            (p, lidar.points_world().to_vec())
+        })
+        .collect();
+    let mut tracker = Tracker::new(TrackerConfig::default()).expect("tracker");
+    let mut k = 0usize;
+    c.bench_function("tracker_update", |b| {
+        b.iter(|| {
+            let (p, pts) = &scans[k % scans.len()];
+            tracker
+                .update_seen_from(k as f64 * 0.1, *p, pts)
+                .expect("update");
+            k += 1;
+            black_box(tracker.tracks().len())
+        });
+    });
+}
+
+criterion_group!(benches, rays, step, tracker);
 criterion_main!(benches);

@@ -4,6 +4,11 @@
 //!
 //! Run: `cargo bench -p aeps-sim --bench mission`
 
+#![allow(
+    missing_docs,
+    reason = "criterion_main! generates an undocumented main"
+)]
+
 use aeps_sim::mission::{Ablation, Mission, MissionSpec};
 use aeps_sim::planner::Case;
 use aeps_sim::scenario::load_scenario;
@@ -12,11 +17,20 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use std::path::Path;
 
 fn bench(c: &mut Criterion) {
-    let sc = load_scenario(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/high.toml")).expect("scenario");
+    let sc =
+        load_scenario(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/high.toml"))
+            .expect("scenario");
     let mut g = c.benchmark_group("mission_high");
     g.sample_size(10);
     for case in [Case::Normal, Case::Aeps] {
-        let spec = MissionSpec { scenario: &sc, case, trial: 0, ablation: Ablation::None, predictor: None, inject_fault_at_s: None };
+        let spec = MissionSpec {
+            scenario: &sc,
+            case,
+            trial: 0,
+            ablation: Ablation::None,
+            predictor: None,
+            inject_fault_at_s: None,
+        };
         let r = Mission::run(&spec, &mut NullObserver).expect("runs");
         let t0 = std::time::Instant::now();
         let n = 3;
@@ -24,8 +38,16 @@ fn bench(c: &mut Criterion) {
             let _ = Mission::run(&spec, &mut NullObserver);
         }
         let wall = t0.elapsed().as_secs_f64() / f64::from(n);
-        println!("{}: {:.1} simulated s in {:.3} s wall: real-time factor {:.0}x", case.name(), r.duration_s, wall, r.duration_s / wall);
-        g.bench_function(case.name(), |b| b.iter(|| Mission::run(&spec, &mut NullObserver).expect("runs")));
+        println!(
+            "{}: {:.1} simulated s in {:.3} s wall: real-time factor {:.0}x",
+            case.name(),
+            r.duration_s,
+            wall,
+            r.duration_s / wall
+        );
+        g.bench_function(case.name(), |b| {
+            b.iter(|| Mission::run(&spec, &mut NullObserver).expect("runs"))
+        });
     }
     g.finish();
 }

@@ -19,7 +19,14 @@ fn main() {
         }
     };
     for case in [Case::Normal, Case::Aeps] {
-        let spec = MissionSpec { scenario: &sc, case, trial, ablation: Ablation::None, predictor: None, inject_fault_at_s: None };
+        let spec = MissionSpec {
+            scenario: &sc,
+            case,
+            trial,
+            ablation: Ablation::None,
+            predictor: None,
+            inject_fault_at_s: None,
+        };
         match Mission::run(&spec, &mut NullObserver) {
             Ok(r) => println!("{r:#?}"),
             Err(e) => eprintln!("error: {e}"),

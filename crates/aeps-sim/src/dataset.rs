@@ -41,10 +41,14 @@ impl TelemetryObserver for PlanRecorder {
 pub fn fly_for_labels<W: WindField>(sc: &Scenario, knots: &[Knot], wind: &W) -> Vec<f64> {
     let dt = sc.simulation.dt_s;
     let mut uav = UavModel::new(sc.airframe);
-    let Ok(mut bus) = PowerBus::new(&sc.power) else { return vec![f64::NAN; knots.len()] };
+    let Ok(mut bus) = PowerBus::new(&sc.power) else {
+        return vec![f64::NAN; knots.len()];
+    };
     bus.capacitor_mut().set_soc(1.0);
     let mut ems = RuleBasedStrategy::new(sc.ems.rule_based);
-    let Some(first) = knots.first() else { return Vec::new() };
+    let Some(first) = knots.first() else {
+        return Vec::new();
+    };
     let (mut p, mut v) = (first.position, first.velocity);
     let mut sums = vec![0.0; knots.len()];
     let mut counts = vec![0u32; knots.len()];
@@ -52,7 +56,9 @@ pub fn fly_for_labels<W: WindField>(sc: &Scenario, knots: &[Knot], wind: &W) -> 
     let mut t = first.t_s;
     let mut k = 0usize;
     while t < t_end {
-        let Some(r) = sample_trajectory(knots, t) else { break };
+        let Some(r) = sample_trajectory(knots, t) else {
+            break;
+        };
         let w = wind.wind_at(t, p);
         let a_cmd = uav.track(&r, p, v);
         let d = uav.demand(a_cmd, v, w, bus.state(dt).bus_max_w(), dt);
@@ -68,7 +74,11 @@ pub fn fly_for_labels<W: WindField>(sc: &Scenario, knots: &[Knot], wind: &W) -> 
         p += v * dt;
         t += dt;
     }
-    let mut out: Vec<f64> = sums.iter().zip(&counts).map(|(s, c)| if *c > 0 { s / f64::from(*c) } else { f64::NAN }).collect();
+    let mut out: Vec<f64> = sums
+        .iter()
+        .zip(&counts)
+        .map(|(s, c)| if *c > 0 { s / f64::from(*c) } else { f64::NAN })
+        .collect();
     // The last knot has no interval of its own.
     if out.len() >= 2 && out[out.len() - 1].is_nan() {
         let n = out.len();
@@ -79,14 +89,26 @@ pub fn fly_for_labels<W: WindField>(sc: &Scenario, knots: &[Knot], wind: &W) -> 
 
 /// Generate labelled samples from `trials` AEPS missions of a scenario, keeping every
 /// `plan_stride`-th plan (plans 0.5 s apart overlap heavily).
-pub fn generate(sc: &Scenario, trials: std::ops::Range<u64>, plan_stride: usize) -> Result<Vec<PowerSample>, crate::world::WorldError> {
+pub fn generate(
+    sc: &Scenario,
+    trials: std::ops::Range<u64>,
+    plan_stride: usize,
+) -> Result<Vec<PowerSample>, crate::world::WorldError> {
     let mut out = Vec::new();
     for trial in trials {
-        let spec = MissionSpec { scenario: sc, case: Case::Aeps, trial, ablation: Ablation::PhysicsPredictor, predictor: None, inject_fault_at_s: None };
+        let spec = MissionSpec {
+            scenario: sc,
+            case: Case::Aeps,
+            trial,
+            ablation: Ablation::PhysicsPredictor,
+            predictor: None,
+            inject_fault_at_s: None,
+        };
         let mut rec = PlanRecorder::default();
         Mission::run(&spec, &mut rec)?;
         let seed = trial_seed(sc.master_seed, trial);
-        let wind = TurbulentWind::new(&sc.wind, stream_seed(seed, streams::WIND)).map_err(|e| crate::world::WorldError::InvalidArgument(e.to_string()))?;
+        let wind = TurbulentWind::new(&sc.wind, stream_seed(seed, streams::WIND))
+            .map_err(|e| crate::world::WorldError::InvalidArgument(e.to_string()))?;
         for (pi, plan) in rec.plans.iter().enumerate().step_by(plan_stride.max(1)) {
             if plan.len() < 2 {
                 continue;
@@ -99,7 +121,11 @@ pub fn generate(sc: &Scenario, trials: std::ops::Range<u64>, plan_stride: usize)
             let traj_id = trial * 1_000_000 + pi as u64;
             let t0 = plan[0].t_s;
             for (i, (k, f)) in plan.iter().zip(&feats).enumerate() {
-                let physics = sc.model.power_w(&FlightState { velocity: k.velocity, acceleration: k.acceleration, wind: Vec3::ZERO });
+                let physics = sc.model.power_w(&FlightState {
+                    velocity: k.velocity,
+                    acceleration: k.acceleration,
+                    wind: Vec3::ZERO,
+                });
                 if !(labels[i].is_finite() && physics.is_finite()) {
                     continue;
                 }
@@ -110,7 +136,12 @@ pub fn generate(sc: &Scenario, trials: std::ops::Range<u64>, plan_stride: usize)
                     position: k.position.to_array(),
                     features: *f,
                     physics_w: physics,
-                    paper_label_w: paper_label_w(physics, f.curvature_per_m, f.trajectory_length_m, f.mean_curvature_per_m),
+                    paper_label_w: paper_label_w(
+                        physics,
+                        f.curvature_per_m,
+                        f.trajectory_length_m,
+                        f.mean_curvature_per_m,
+                    ),
                     simulated_w: labels[i],
                 });
             }

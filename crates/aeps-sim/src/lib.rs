@@ -5,15 +5,15 @@
 //! the planner ([`planner`]) learns of obstacles, UAV dynamics limited by the power the
 //! bus delivers ([`uav`]), scenario files ([`scenario`]) and the mission loop
 //! ([`mission`]). It writes no files: telemetry goes through [`telemetry`].
+pub mod dataset;
 pub mod lidar;
-pub mod noise;
-pub mod route;
-pub mod tracker;
-pub mod world;
 pub mod mission;
+pub mod noise;
 pub mod planner;
+pub mod route;
 pub mod scenario;
 pub mod smoother;
 pub mod telemetry;
+pub mod tracker;
 pub mod uav;
-pub mod dataset;
+pub mod world;

@@ -1,13 +1,18 @@
 //! A rotating multi-channel lidar and the fast ray caster behind it.
 //!
 //! The world holds only boxes and a ground plane, so rays are cast by a caster
-//! specialised to that: a coarse uniform 2D grid over the static buildings (walked cell
-//! by cell, Amanatides-Woo), a short list of oriented boxes for the moving obstacles,
-//! and the plane `z = 0`. `tests/lidar_fast_caster.rs` checks it against rapier's query
-//! pipeline. Range noise is a pure function of `(seed, scan index, ray index)`
-//! ([`crate::noise::gaussian`]), so both cases of a paired trial see the same noise.
+//! specialised to that instead of rapier's query pipeline: the plane `z = 0`, the
+//! static buildings as axis-aligned boxes, and the moving obstacles as oriented boxes.
+//! [`World::cast_ray`] walks a coarse uniform 2D grid over the buildings
+//! (Amanatides-Woo); a [`Lidar::scan`], whose rays all start at the sensor, instead
+//! culls once per scan: the boxes in range are listed, nearest first, in the azimuth
+//! bins they span seen from the sensor, and each ray tests only its bin's boxes until
+//! one is nearer than the next box's distance. `tests/lidar_fast_caster.rs` checks
+//! both against rapier's query pipeline. Range noise is a pure function of
+//! `(seed, scan index, ray index)` ([`crate::noise::gaussian`]), and so is each
+//! revolution's start azimuth, so both cases of a paired trial see the same noise.
 
-use crate::noise::{gaussian_from_hash, hash_prefix, hash_suffix, stream};
+use crate::noise::{gaussian_from_hash, hash_prefix, hash_suffix, stream, uniform};
 use crate::world::{World, WorldError};
 use serde::{Deserialize, Serialize};
 
@@ -31,6 +36,12 @@ pub struct LidarConfig {
     pub rate_hz: f64,
     /// Standard deviation of the Gaussian range noise (m). Default 0.02.
     pub range_noise_std_m: f64,
+    /// Each revolution starts at a random azimuth within the first azimuth step, keyed
+    /// by `(seed, scan index)`, as a free-running spinning lidar does; so successive
+    /// scans sample an object at different places and its outline does not alias
+    /// with its motion. `false` fires every revolution at the same azimuths.
+    /// Default true.
+    pub random_start_azimuth: bool,
 }
 
 impl Default for LidarConfig {
@@ -43,6 +54,7 @@ impl Default for LidarConfig {
             range_m: 60.0,
             rate_hz: 10.0,
             range_noise_std_m: 0.02,
+            random_start_azimuth: true,
         }
     }
 }
@@ -62,7 +74,10 @@ impl LidarConfig {
             reason,
         };
         if !(1..=1024).contains(&self.channels) {
-            return Err(bad("channels", format!("must be in [1, 1024], got {}", self.channels)));
+            return Err(bad(
+                "channels",
+                format!("must be in [1, 1024], got {}", self.channels),
+            ));
         }
         if !(1..=65_536).contains(&self.azimuth_steps) {
             return Err(bad(
@@ -74,13 +89,18 @@ impl LidarConfig {
         if rays > MAX_RAYS_PER_SCAN {
             return Err(bad(
                 "azimuth_steps",
-                format!("channels * azimuth_steps = {rays} exceeds {MAX_RAYS_PER_SCAN} rays per scan"),
+                format!(
+                    "channels * azimuth_steps = {rays} exceeds {MAX_RAYS_PER_SCAN} rays per scan"
+                ),
             ));
         }
         if !(self.vertical_fov_min_deg >= -90.0 && self.vertical_fov_min_deg <= 90.0) {
             return Err(bad(
                 "vertical_fov_min_deg",
-                format!("must be in [-90, 90] deg, got {}", self.vertical_fov_min_deg),
+                format!(
+                    "must be in [-90, 90] deg, got {}",
+                    self.vertical_fov_min_deg
+                ),
             ));
         }
         if !(self.vertical_fov_max_deg >= self.vertical_fov_min_deg
@@ -95,10 +115,16 @@ impl LidarConfig {
             ));
         }
         if !(self.range_m > 0.0 && self.range_m <= 10_000.0) {
-            return Err(bad("range_m", format!("must be in (0, 10000] m, got {}", self.range_m)));
+            return Err(bad(
+                "range_m",
+                format!("must be in (0, 10000] m, got {}", self.range_m),
+            ));
         }
         if !(self.rate_hz > 0.0 && self.rate_hz <= 1_000.0) {
-            return Err(bad("rate_hz", format!("must be in (0, 1000] Hz, got {}", self.rate_hz)));
+            return Err(bad(
+                "rate_hz",
+                format!("must be in (0, 1000] Hz, got {}", self.rate_hz),
+            ));
         }
         if !(self.range_noise_std_m >= 0.0 && self.range_noise_std_m <= 10.0) {
             return Err(bad(
@@ -219,10 +245,23 @@ impl Lidar {
         &self.cfg
     }
 
-    /// Unit direction of ray `ray_index` in the sensor frame, if it exists.
+    /// Unit direction of ray `ray_index` in the sensor frame, if it exists, for a
+    /// revolution starting at azimuth 0 (see [`Lidar::start_azimuth_rad`]).
     #[must_use]
     pub fn ray_direction(&self, ray_index: u32) -> Option<[f64; 3]> {
         self.dirs.get(ray_index as usize).copied()
+    }
+
+    /// Start azimuth of scan `scan_index` (rad, in `[0, 2 pi / azimuth_steps)`): ray
+    /// `r` of that scan points along [`Lidar::ray_direction`]`(r)` turned by it about z.
+    #[must_use]
+    pub fn start_azimuth_rad(&self, scan_index: u64, seed: u64) -> f64 {
+        if self.cfg.random_start_azimuth {
+            core::f64::consts::TAU / f64::from(self.cfg.azimuth_steps)
+                * uniform(seed, stream::LIDAR_AZIMUTH, scan_index, 0)
+        } else {
+            0.0
+        }
     }
 
     /// Casts one full revolution from `sensor_position` (world frame, m) with the sensor
@@ -245,16 +284,20 @@ impl Lidar {
         if !(sensor_position.iter().all(|c| c.is_finite()) && sensor_yaw_rad.is_finite()) {
             return &self.points;
         }
-        self.prepare(world, sensor_position, sensor_yaw_rad);
+        let start = self.start_azimuth_rad(scan_index, seed);
+        self.prepare(world, sensor_position, sensor_yaw_rad + start);
         let o = sensor_position;
         let range = self.cfg.range_m;
         let steps = self.cfg.azimuth_steps as usize;
         let (sy, cy) = sensor_yaw_rad.sin_cos();
+        let (ss, cs) = start.sin_cos();
         let std = self.cfg.range_noise_std_m;
         let noise_key = hash_prefix(seed, stream::LIDAR_RANGE, scan_index);
         let statics = world.static_boxes();
         let dynamics = world.dynamic_boxes();
-        for (i, d) in self.dirs.iter().enumerate() {
+        for (i, d0) in self.dirs.iter().enumerate() {
+            // Sensor frame (turned by the start azimuth), then world frame.
+            let d = [cs * d0[0] - ss * d0[1], ss * d0[0] + cs * d0[1], d0[2]];
             let dw = [cy * d[0] - sy * d[1], sy * d[0] + cy * d[1], d[2]];
             // Ground plane (solid half-space z <= 0).
             let mut best = range;
@@ -274,7 +317,10 @@ impl Lidar {
             let lists: [&[u32]; 2] = if self.polar[i / steps] {
                 [&self.all_items, &[]]
             } else {
-                let (s, e) = (self.bin_start[bin] as usize, self.bin_start[bin + 1] as usize);
+                let (s, e) = (
+                    self.bin_start[bin] as usize,
+                    self.bin_start[bin + 1] as usize,
+                );
                 [&self.full_items, &self.bin_items[s..e]]
             };
             for list in lists {
@@ -348,7 +394,12 @@ impl Lidar {
                 let phi = cy.atan2(cx);
                 let (sp, cp) = phi.sin_cos();
                 let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-                for (x, y) in [(min[0], min[1]), (max[0], min[1]), (min[0], max[1]), (max[0], max[1])] {
+                for (x, y) in [
+                    (min[0], min[1]),
+                    (max[0], min[1]),
+                    (min[0], max[1]),
+                    (max[0], max[1]),
+                ] {
                     let (dx, dy) = (x - o[0], y - o[1]);
                     let rel = (cp * dy - sp * dx).atan2(cp * dx + sp * dy);
                     lo = lo.min(rel);
@@ -496,8 +547,16 @@ impl OrientedBox {
     #[inline]
     pub fn cast(&self, o: [f64; 3], d: [f64; 3], t_max: f64) -> Option<f64> {
         let r = sub(o, self.center);
-        let ol = [dot(r, self.axes[0]), dot(r, self.axes[1]), dot(r, self.axes[2])];
-        let dl = [dot(d, self.axes[0]), dot(d, self.axes[1]), dot(d, self.axes[2])];
+        let ol = [
+            dot(r, self.axes[0]),
+            dot(r, self.axes[1]),
+            dot(r, self.axes[2]),
+        ];
+        let dl = [
+            dot(d, self.axes[0]),
+            dot(d, self.axes[1]),
+            dot(d, self.axes[2]),
+        ];
         let lo = [-self.half[0], -self.half[1], -self.half[2]];
         slab(ol, dl, lo, self.half, t_max)
     }
@@ -515,7 +574,13 @@ pub(crate) fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
 
 /// Ray against an axis-aligned box `[lo, hi]`, solid: a ray starting inside hits at 0.
 #[inline]
-pub(crate) fn slab(o: [f64; 3], d: [f64; 3], lo: [f64; 3], hi: [f64; 3], t_max: f64) -> Option<f64> {
+pub(crate) fn slab(
+    o: [f64; 3],
+    d: [f64; 3],
+    lo: [f64; 3],
+    hi: [f64; 3],
+    t_max: f64,
+) -> Option<f64> {
     let mut t0 = 0.0f64;
     let mut t1 = t_max;
     for i in 0..3 {
@@ -767,7 +832,10 @@ mod tests {
         assert_eq!(slab([0.0; 3], [1.0, 0.0, 0.0], lo, hi, 10.0), Some(1.0));
         assert_eq!(slab([0.0; 3], [-1.0, 0.0, 0.0], lo, hi, 10.0), None);
         assert_eq!(slab([0.0; 3], [1.0, 0.0, 0.0], lo, hi, 0.5), None);
-        assert_eq!(slab([2.0, 0.0, 0.0], [1.0, 0.0, 0.0], lo, hi, 10.0), Some(0.0));
+        assert_eq!(
+            slab([2.0, 0.0, 0.0], [1.0, 0.0, 0.0], lo, hi, 10.0),
+            Some(0.0)
+        );
         assert_eq!(slab([0.0, 2.0, 0.0], [1.0, 0.0, 0.0], lo, hi, 10.0), None);
     }
 
@@ -795,7 +863,9 @@ mod tests {
             let brute = boxes
                 .iter()
                 .filter_map(|b| slab(o, d, b.min, b.max, 60.0))
-                .fold(None, |acc: Option<f64>, t| Some(acc.map_or(t, |a| a.min(t))));
+                .fold(None, |acc: Option<f64>, t| {
+                    Some(acc.map_or(t, |a| a.min(t)))
+                });
             let fast = scene.cast(o, d, 60.0).map(|h| h.0);
             match (brute, fast) {
                 (None, None) => {}

@@ -17,7 +17,9 @@ use crate::uav::{UavModel, sample_trajectory};
 use crate::world::{EncounterCounter, ObstacleClass, ObstacleState, World};
 use aeps_core::Vec3;
 use aeps_core::bus::PowerBus;
-use aeps_core::ems::{EnergyStrategy, PredictiveConfig, PredictiveStrategy, ProfileView, RuleBasedStrategy};
+use aeps_core::ems::{
+    EnergyStrategy, PredictiveConfig, PredictiveStrategy, ProfileView, RuleBasedStrategy,
+};
 use aeps_core::metrics::{ComplexityAccumulator, MissionMetrics, PowerAccumulator};
 use aeps_core::predictor::{OraclePredictor, PhysicsPredictor, PowerPredictor};
 use aeps_core::wind::{TurbulentWind, WindField};
@@ -227,18 +229,28 @@ impl Mission {
     /// Fly a mission, reporting to `obs`. Errors only for an unbuildable world (bad
     /// scenario input that validation could not see); a mission that goes wrong ends
     /// with an [`Outcome`].
-    pub fn run(spec: &MissionSpec<'_>, obs: &mut dyn TelemetryObserver) -> Result<MissionResult, crate::world::WorldError> {
+    pub fn run(
+        spec: &MissionSpec<'_>,
+        obs: &mut dyn TelemetryObserver,
+    ) -> Result<MissionResult, crate::world::WorldError> {
         let sc = spec.scenario;
         let seed = trial_seed(sc.master_seed, spec.trial);
-        let route = PatrolRoute::along_streets(&sc.world, sc.route.length_m, sc.route.altitude_m, stream_seed(seed, streams::ROUTE))?;
+        let route = PatrolRoute::along_streets(
+            &sc.world,
+            sc.route.length_m,
+            sc.route.altitude_m,
+            stream_seed(seed, streams::ROUTE),
+        )?;
         let mut world = World::generate(&sc.world, &route, stream_seed(seed, streams::WORLD))?;
         let uav_cfg = sc.airframe;
         let mut uav = UavModel::new(uav_cfg);
         let start = route.waypoints[0];
         let h = world.insert_uav(uav.mass_kg(), uav_cfg.half_extents_m(), start)?;
         let hull_radius = v3(uav_cfg.half_extents_m()).norm();
-        let wind = TurbulentWind::new(&sc.wind, stream_seed(seed, streams::WIND)).map_err(|e| crate::world::WorldError::InvalidArgument(e.to_string()))?;
-        let mut bus = PowerBus::new(&sc.power).map_err(|e| crate::world::WorldError::InvalidArgument(e.to_string()))?;
+        let wind = TurbulentWind::new(&sc.wind, stream_seed(seed, streams::WIND))
+            .map_err(|e| crate::world::WorldError::InvalidArgument(e.to_string()))?;
+        let mut bus = PowerBus::new(&sc.power)
+            .map_err(|e| crate::world::WorldError::InvalidArgument(e.to_string()))?;
         let p_max = sc.power.p_max_w();
         let mut strategy = match spec.case {
             Case::Normal => Strategy::Rule(RuleBasedStrategy::new(sc.ems.rule_based)),
@@ -260,13 +272,24 @@ impl Mission {
             (_, Some(p)) => p,
         };
         let use_predictor = spec.case == Case::Aeps;
-        let mut planner = Planner::new(sc.planner, spec.case, route.clone(), *uav.model(), p_max, sc.power.ultracapacitor.max_power_w, sc.route.altitude_m);
+        let mut planner = Planner::new(
+            sc.planner,
+            spec.case,
+            route.clone(),
+            *uav.model(),
+            p_max,
+            sc.power.ultracapacitor.max_power_w,
+            sc.route.altitude_m,
+        );
         let mut lidar = Lidar::new(sc.lidar.clone())?;
         let mut tracker = Tracker::new(TrackerConfig::default())?;
         let mut encounters = EncounterCounter::new();
         let lidar_seed = stream_seed(seed, streams::LIDAR);
 
-        let statics: Vec<ObstacleState> = world.obstacles().filter(|o| o.class == ObstacleClass::Building).collect();
+        let statics: Vec<ObstacleState> = world
+            .obstacles()
+            .filter(|o| o.class == ObstacleClass::Building)
+            .collect();
         obs.on_static_scene(&statics);
         let mut dynamic: Vec<ObstacleState> = Vec::new();
 
@@ -307,7 +330,9 @@ impl Mission {
             }
             if !(p.is_finite() && v.is_finite()) {
                 outcome = Outcome::NumericalFault;
-                detail = format!("non-finite UAV state at t = {t:.2} s (position {p:?}, velocity {v:?})");
+                detail = format!(
+                    "non-finite UAV state at t = {t:.2} s (position {p:?}, velocity {v:?})"
+                );
                 obs.on_event(t, EventLevel::Error, &detail);
                 break;
             }
@@ -316,14 +341,25 @@ impl Mission {
             let mut new_threat = false;
             if step % lidar_every == 0 {
                 let yaw = v.y.atan2(v.x);
-                lidar.scan(&world, p.to_array(), if v.horizontal_norm() > 0.5 { yaw } else { 0.0 }, step / lidar_every, lidar_seed);
+                lidar.scan(
+                    &world,
+                    p.to_array(),
+                    if v.horizontal_norm() > 0.5 { yaw } else { 0.0 },
+                    step / lidar_every,
+                    lidar_seed,
+                );
                 tracker.update(t, lidar.points_world())?;
                 encounters.observe(&world, p.to_array(), sc.lidar.range_m);
                 tracks.clear();
                 for tr in tracker.tracks() {
                     let vel = v3(tr.velocity);
                     if tr.hits >= 2 && vel.norm() >= sc.planner.static_speed_mps {
-                        tracks.push(ObstacleTrack { id: u64::from(tr.id), position: v3(tr.position), velocity: vel, half_extents: v3(tr.half_extents) });
+                        tracks.push(ObstacleTrack {
+                            id: u64::from(tr.id),
+                            position: v3(tr.position),
+                            velocity: vel,
+                            half_extents: v3(tr.half_extents),
+                        });
                         if !known_moving.contains(&tr.id) {
                             known_moving.push(tr.id);
                             new_threat = true;
@@ -337,7 +373,15 @@ impl Mission {
             // Planning.
             if plan.is_none() || step % replan_every == 0 || new_threat {
                 let st = bus.state(dt);
-                let input = PlanInput { t_s: t, position: p, velocity: v, route_arc_m: arc, tracks: &tracks, bus: st, hull_radius_m: hull_radius };
+                let input = PlanInput {
+                    t_s: t,
+                    position: p,
+                    velocity: v,
+                    route_arc_m: arc,
+                    tracks: &tracks,
+                    bus: st,
+                    hull_radius_m: hull_radius,
+                };
                 let pred = if use_predictor { Some(predictor) } else { None };
                 let new_plan = planner.plan(&input, pred, strategy.get());
                 replans += 1;
@@ -345,7 +389,11 @@ impl Mission {
                     Some(crate::smoother::SmootherStatus::Solved) => qp_ok += 1,
                     Some(status) => {
                         qp_failed += 1;
-                        obs.on_event(t, EventLevel::Warning, &format!("smoother {status:?}: flying the geometric avoidance"));
+                        obs.on_event(
+                            t,
+                            EventLevel::Warning,
+                            &format!("smoother {status:?}: flying the geometric avoidance"),
+                        );
                     }
                     None => {}
                 }
@@ -367,17 +415,29 @@ impl Mission {
                 if use_predictor && !new_plan.predicted.is_empty() {
                     times.clear();
                     times.extend(new_plan.knots.iter().map(|k| k.t_s));
-                    strategy.get().set_prediction(&st, &ProfileView { t_s: &times, estimates: &new_plan.predicted });
+                    strategy.get().set_prediction(
+                        &st,
+                        &ProfileView {
+                            t_s: &times,
+                            estimates: &new_plan.predicted,
+                        },
+                    );
                 }
-                obs.on_plan(t, &new_plan.knots, match new_plan.kind {
-                    PlanKind::Patrol => "patrol",
-                    PlanKind::Avoid => "avoid",
-                    PlanKind::AvoidFallback => "avoid-fallback",
-                });
+                obs.on_plan(
+                    t,
+                    &new_plan.knots,
+                    match new_plan.kind {
+                        PlanKind::Patrol => "patrol",
+                        PlanKind::Avoid => "avoid",
+                        PlanKind::AvoidFallback => "avoid-fallback",
+                    },
+                );
                 plan = Some(new_plan);
             }
             let Some(current) = plan.as_ref() else { break };
-            let Some(reference) = sample_trajectory(&current.knots, t) else { break };
+            let Some(reference) = sample_trajectory(&current.knots, t) else {
+                break;
+            };
             // Control through the power limit.
             let a_cmd = uav.track(&reference, p, v);
             let available = bus.state(dt).bus_max_w();
@@ -397,14 +457,22 @@ impl Mission {
                 break;
             }
             world.set_uav_force(h, force.to_array())?;
-            let yaw = if v.horizontal_norm() > 0.5 { v.y.atan2(v.x) } else { 0.0 };
+            let yaw = if v.horizontal_norm() > 0.5 {
+                v.y.atan2(v.x)
+            } else {
+                0.0
+            };
             let q = uav.orientation(yaw);
             world.set_uav_rotation(h, q)?;
             // Prediction error: the plan's predicted power for now against the load.
             let predicted_now = if current.predicted.is_empty() {
                 f64::NAN
             } else {
-                let k = current.knots.partition_point(|k| k.t_s <= t).saturating_sub(1).min(current.predicted.len() - 1);
+                let k = current
+                    .knots
+                    .partition_point(|k| k.t_s <= t)
+                    .saturating_sub(1)
+                    .min(current.predicted.len() - 1);
                 current.predicted[k].mean_w
             };
             if predicted_now.is_finite() {
@@ -414,10 +482,22 @@ impl Mission {
             power.push(&bstep, p_max, dt);
             if step % frame_every == 0 {
                 dynamic.clear();
-                dynamic.extend(world.obstacles().filter(|o| o.class != ObstacleClass::Building));
+                dynamic.extend(
+                    world
+                        .obstacles()
+                        .filter(|o| o.class != ObstacleClass::Building),
+                );
                 let frame = StepFrame {
                     t_s: t,
-                    uav: UavFrame { position: p.to_array(), velocity: v.to_array(), rotation: q, thrust_n: thrust, commanded_accel: demand.accel.to_array(), binding: demand.binding, wind: w.to_array() },
+                    uav: UavFrame {
+                        position: p.to_array(),
+                        velocity: v.to_array(),
+                        rotation: q,
+                        thrust_n: thrust,
+                        commanded_accel: demand.accel.to_array(),
+                        binding: demand.binding,
+                        wind: w.to_array(),
+                    },
                     power: PowerFrame {
                         load_w: bstep.load_w,
                         fuel_cell_w: bstep.fuel_cell_w,
@@ -439,7 +519,11 @@ impl Mission {
             steps_done = step + 1;
             for ev in world.events() {
                 if let crate::world::WorldEvent::Released { id, t_s } = ev {
-                    obs.on_event(*t_s, EventLevel::Info, &format!("falling object {id} released"));
+                    obs.on_event(
+                        *t_s,
+                        EventLevel::Info,
+                        &format!("falling object {id} released"),
+                    );
                 }
             }
             // Metrics and end conditions.
@@ -454,7 +538,9 @@ impl Mission {
             if c.min_m <= 0.0 || world.uav_in_contact(h)? {
                 outcome = Outcome::Collision;
                 let what = ["ground", "building", "vehicle", "falling object", "UAV"];
-                let k = (0..5).min_by(|a, b| c.per_class[*a].total_cmp(&c.per_class[*b])).unwrap_or(0);
+                let k = (0..5)
+                    .min_by(|a, b| c.per_class[*a].total_cmp(&c.per_class[*b]))
+                    .unwrap_or(0);
                 detail = format!("collision with {} at t = {:.2} s", what[k], t + dt);
                 obs.on_event(t + dt, EventLevel::Error, &detail);
                 safety = safety.map(|s| s.min(0.0));
@@ -473,9 +559,17 @@ impl Mission {
                 break;
             }
         }
-        let duration = if steps_done > 0 { steps_done as f64 * dt } else { t };
+        let duration = if steps_done > 0 {
+            steps_done as f64 * dt
+        } else {
+            t
+        };
         let stats = complexity.stats();
-        let safety_min = safety.iter().copied().fold(f64::INFINITY, f64::min).max(0.0);
+        let safety_min = safety
+            .iter()
+            .copied()
+            .fold(f64::INFINITY, f64::min)
+            .max(0.0);
         let metrics = MissionMetrics::from_parts(safety_min, &stats, &power, &sc.metrics.agility);
         let nan_if = |n: u32, s: f64| if n > 0 { s / f64::from(n) } else { f64::NAN };
         let fin = |x: f64| if x.is_finite() { x } else { -1.0 };

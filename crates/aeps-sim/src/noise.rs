@@ -30,6 +30,8 @@ pub mod stream {
     pub const OTHER_UAVS: u64 = 0x5541_5653;
     /// Lidar range noise (keyed by scan index and ray index).
     pub const LIDAR_RANGE: u64 = 0x4c49_4441;
+    /// Lidar start azimuth of each revolution (keyed by scan index).
+    pub const LIDAR_AZIMUTH: u64 = 0x4c41_5a49;
 }
 
 /// The SplitMix64 finalizer (Steele, Lea & Flood 2014): a bijective 64-bit mixer with
@@ -210,7 +212,10 @@ mod tests {
             (0.999_999, 4.753_424_308_822_899),
         ] {
             let g = q(p);
-            assert!((g - z).abs() < 1e-6 * z.abs().max(1.0), "p = {p}: {g} vs {z}");
+            assert!(
+                (g - z).abs() < 1e-6 * z.abs().max(1.0),
+                "p = {p}: {g} vs {z}"
+            );
         }
         assert_eq!(
             hash4(1, 2, 3, 4),

@@ -18,13 +18,13 @@
 //!   when the manoeuvre starts; the first candidate the predicted supply covers wins.
 //!   If none does, the normal mode is flown.
 
+use aeps_core::G;
 use aeps_core::Vec3;
+use aeps_core::bus::BusState;
 use aeps_core::ems::{EnergyStrategy, ProfileView};
 use aeps_core::power_motion::PowerMotion;
-use aeps_core::bus::BusState;
 use aeps_core::predictor::{Knot, PowerEstimate, PowerPredictor};
 use aeps_core::propulsion::{AnyPowerModel, FlightState};
-use aeps_core::G;
 use serde::{Deserialize, Serialize};
 
 use crate::route::PatrolRoute;
@@ -44,7 +44,11 @@ pub struct NormalModeConfig {
 
 impl Default for NormalModeConfig {
     fn default() -> Self {
-        NormalModeConfig { clearance_m: 1.0, speed_mps: 5.0, accel_margin: 0.1 }
+        NormalModeConfig {
+            clearance_m: 1.0,
+            speed_mps: 5.0,
+            accel_margin: 0.1,
+        }
     }
 }
 
@@ -133,14 +137,39 @@ impl PlannerConfig {
             ("planner.replan_hz", self.replan_hz, 0.1, 50.0),
             ("planner.knot_dt_s", self.knot_dt_s, 0.02, 2.0),
             ("planner.cruise_speed_mps", self.cruise_speed_mps, 0.5, 30.0),
-            ("planner.normal.clearance_m", self.normal.clearance_m, 0.0, 20.0),
+            (
+                "planner.normal.clearance_m",
+                self.normal.clearance_m,
+                0.0,
+                20.0,
+            ),
             ("planner.normal.speed_mps", self.normal.speed_mps, 0.5, 30.0),
-            ("planner.normal.accel_margin", self.normal.accel_margin, 0.0, 0.9),
+            (
+                "planner.normal.accel_margin",
+                self.normal.accel_margin,
+                0.0,
+                0.9,
+            ),
             ("planner.aeps.clearance_min_m", a.clearance_min_m, 0.0, 20.0),
-            ("planner.aeps.clearance_max_m", a.clearance_max_m, a.clearance_min_m, 20.0),
+            (
+                "planner.aeps.clearance_max_m",
+                a.clearance_max_m,
+                a.clearance_min_m,
+                20.0,
+            ),
             ("planner.aeps.speed_min_mps", a.speed_min_mps, 0.5, 30.0),
-            ("planner.aeps.speed_max_mps", a.speed_max_mps, a.speed_min_mps, 30.0),
-            ("planner.aeps.mean_curvature_max_per_m", a.mean_curvature_max_per_m, 0.0, 10.0),
+            (
+                "planner.aeps.speed_max_mps",
+                a.speed_max_mps,
+                a.speed_min_mps,
+                30.0,
+            ),
+            (
+                "planner.aeps.mean_curvature_max_per_m",
+                a.mean_curvature_max_per_m,
+                0.0,
+                10.0,
+            ),
             ("planner.aeps.leg_min_m", a.leg_min_m, 1.0, 500.0),
             ("planner.aeps.leg_max_m", a.leg_max_m, a.leg_min_m, 500.0),
             ("planner.aeps.accel_margin", a.accel_margin, 0.0, 0.9),
@@ -152,9 +181,15 @@ impl PlannerConfig {
             }
         }
         if !(2..=400).contains(&self.horizon_knots) {
-            return Err(("planner.horizon_knots", format!("must be within 2..400, got {}", self.horizon_knots)));
+            return Err((
+                "planner.horizon_knots",
+                format!("must be within 2..400, got {}", self.horizon_knots),
+            ));
         }
-        for (f, n) in [("planner.aeps.clearance_steps", a.clearance_steps), ("planner.aeps.speed_steps", a.speed_steps)] {
+        for (f, n) in [
+            ("planner.aeps.clearance_steps", a.clearance_steps),
+            ("planner.aeps.speed_steps", a.speed_steps),
+        ] {
             if !(1..=20).contains(&n) {
                 return Err((f, format!("must be within 1..20, got {n}")));
             }
@@ -316,11 +351,14 @@ impl Lateral {
         if t <= self.t_start {
             self.from
         } else if t <= self.t_reach {
-            self.from + (self.amp - self.from) * quintic((t - self.t_start) / (self.t_reach - self.t_start).max(1e-6))
+            self.from
+                + (self.amp - self.from)
+                    * quintic((t - self.t_start) / (self.t_reach - self.t_start).max(1e-6))
         } else if t <= self.t_release {
             self.amp
         } else {
-            self.amp * (1.0 - quintic((t - self.t_release) / (self.t_back - self.t_release).max(1e-6)))
+            self.amp
+                * (1.0 - quintic((t - self.t_release) / (self.t_back - self.t_release).max(1e-6)))
         }
     }
 }
@@ -328,12 +366,24 @@ impl Lateral {
 impl Planner {
     /// A planner for one case along a route.
     #[must_use]
-    pub fn new(cfg: PlannerConfig, case: Case, route: PatrolRoute, model: AnyPowerModel, p_max_w: f64, cap_max_w: f64, altitude_m: f64) -> Self {
+    pub fn new(
+        cfg: PlannerConfig,
+        case: Case,
+        route: PatrolRoute,
+        model: AnyPowerModel,
+        p_max_w: f64,
+        cap_max_w: f64,
+        altitude_m: f64,
+    ) -> Self {
         let pm = PowerMotion::new(&model);
         let s = FlightState::level(cfg.cruise_speed_mps);
         let lateral = Vec3::Y;
-        let a_normal = pm.max_acceleration(p_max_w, &s, lateral).unwrap_or(0.0) * (1.0 - cfg.normal.accel_margin);
-        let a_bus = pm.max_acceleration(p_max_w + cap_max_w, &s, lateral).unwrap_or(0.0) * (1.0 - cfg.aeps.accel_margin);
+        let a_normal = pm.max_acceleration(p_max_w, &s, lateral).unwrap_or(0.0)
+            * (1.0 - cfg.normal.accel_margin);
+        let a_bus = pm
+            .max_acceleration(p_max_w + cap_max_w, &s, lateral)
+            .unwrap_or(0.0)
+            * (1.0 - cfg.aeps.accel_margin);
         let n = cfg.horizon_knots as usize;
         Planner {
             cfg,
@@ -349,7 +399,12 @@ impl Planner {
             times: vec![0.0; n],
             offset: 0.0,
             side: Vec3::Y,
-            smoother: Smoother::new(&SmootherConfig { knots: n.saturating_sub(1).max(1), dt_s: cfg.knot_dt_s, ..SmootherConfig::default() }).ok(),
+            smoother: Smoother::new(&SmootherConfig {
+                knots: n.saturating_sub(1).max(1),
+                dt_s: cfg.knot_dt_s,
+                ..SmootherConfig::default()
+            })
+            .ok(),
         }
     }
 
@@ -358,8 +413,17 @@ impl Planner {
     /// a half-space per knot keeping the predicted obstacle at least half the mode's
     /// clearance away. A failed solve keeps the geometric plan (already checked
     /// against the predicted obstacle) and is reported in the status.
-    fn smooth(&mut self, knots: Vec<Knot>, mode: &AvoidanceMode, track: &ObstacleTrack, t0: f64, hull: f64) -> (Vec<Knot>, Option<SmootherStatus>) {
-        let Some(smoother) = self.smoother.as_mut() else { return (knots, None) };
+    fn smooth(
+        &mut self,
+        knots: Vec<Knot>,
+        mode: &AvoidanceMode,
+        track: &ObstacleTrack,
+        t0: f64,
+        hull: f64,
+    ) -> (Vec<Knot>, Option<SmootherStatus>) {
+        let Some(smoother) = self.smoother.as_mut() else {
+            return (knots, None);
+        };
         let n = knots.len();
         if n < 3 || smoother.config().knots + 1 != n {
             return (knots, None);
@@ -383,7 +447,9 @@ impl Planner {
                 }
             }
         }
-        let Ok(problem) = b.build() else { return (knots, Some(SmootherStatus::NumericalError)) };
+        let Ok(problem) = b.build() else {
+            return (knots, Some(SmootherStatus::NumericalError));
+        };
         let sol = smoother.solve(&problem);
         if sol.status == SmootherStatus::Solved && sol.knots.len() == n {
             (sol.knots, Some(SmootherStatus::Solved))
@@ -418,11 +484,21 @@ impl Planner {
     }
 
     fn normal_mode(&self) -> AvoidanceMode {
-        AvoidanceMode { clearance_m: self.cfg.normal.clearance_m, speed_mps: self.cfg.normal.speed_mps, accel_limit_mps2: self.a_normal }
+        AvoidanceMode {
+            clearance_m: self.cfg.normal.clearance_m,
+            speed_mps: self.cfg.normal.speed_mps,
+            accel_limit_mps2: self.a_normal,
+        }
     }
 
     /// Build the knots for a mode and a lateral profile.
-    fn build(&self, inp: &PlanInput<'_>, speed: f64, accel: f64, lat: Option<&Lateral>) -> Vec<Knot> {
+    fn build(
+        &self,
+        inp: &PlanInput<'_>,
+        speed: f64,
+        accel: f64,
+        lat: Option<&Lateral>,
+    ) -> Vec<Knot> {
         let n = self.cfg.horizon_knots as usize;
         let dt = self.cfg.knot_dt_s;
         let total = self.route.length_m();
@@ -445,7 +521,11 @@ impl Planner {
             pos.push(q);
             // Speed profile towards the mode's speed, stopping at the route's end.
             let remaining = total - s;
-            let target = if remaining < u * u / (2.0 * a_long) + 0.5 { 0.0 } else { speed };
+            let target = if remaining < u * u / (2.0 * a_long) + 0.5 {
+                0.0
+            } else {
+                speed
+            };
             let du = (target - u).clamp(-a_long * dt, a_long * dt);
             u = (u + du).max(0.0);
             s = (s + u * dt).min(total);
@@ -453,9 +533,22 @@ impl Planner {
         let mut knots = Vec::with_capacity(n);
         for k in 0..n {
             let t = inp.t_s + k as f64 * dt;
-            let v = if k == 0 { inp.velocity } else { (pos[k + 1] - pos[k - 1]) / (2.0 * dt) };
-            let a = if k == 0 { Vec3::ZERO } else { (pos[k + 1] - pos[k] * 2.0 + pos[k - 1]) / (dt * dt) };
-            knots.push(Knot { t_s: t, position: pos[k], velocity: v, acceleration: a });
+            let v = if k == 0 {
+                inp.velocity
+            } else {
+                (pos[k + 1] - pos[k - 1]) / (2.0 * dt)
+            };
+            let a = if k == 0 {
+                Vec3::ZERO
+            } else {
+                (pos[k + 1] - pos[k] * 2.0 + pos[k - 1]) / (dt * dt)
+            };
+            knots.push(Knot {
+                t_s: t,
+                position: pos[k],
+                velocity: v,
+                acceleration: a,
+            });
         }
         // The first knot's acceleration from the second's velocity.
         if n > 1 {
@@ -470,7 +563,12 @@ impl Planner {
     }
 
     /// Time to conflict and the closest approach of a track to a trajectory.
-    fn conflict(track: &ObstacleTrack, knots: &[Knot], t0: f64, needed: f64) -> Option<(f64, f64, Vec3)> {
+    fn conflict(
+        track: &ObstacleTrack,
+        knots: &[Knot],
+        t0: f64,
+        needed: f64,
+    ) -> Option<(f64, f64, Vec3)> {
         let mut best: Option<(f64, f64, Vec3)> = None;
         for k in knots {
             let o = track.predict(k.t_s - t0);
@@ -493,7 +591,16 @@ impl Planner {
         m
     }
 
-    fn lateral_for(&self, inp: &PlanInput<'_>, nominal: &[Knot], track: &ObstacleTrack, ttc: f64, clearance: f64, accel: f64, speed: f64) -> (Lateral, Vec3) {
+    fn lateral_for(
+        &self,
+        inp: &PlanInput<'_>,
+        nominal: &[Knot],
+        track: &ObstacleTrack,
+        ttc: f64,
+        clearance: f64,
+        accel: f64,
+        speed: f64,
+    ) -> (Lateral, Vec3) {
         // Side away from the obstacle at the conflict.
         let k = ((ttc / self.cfg.knot_dt_s).round() as usize).min(nominal.len() - 1);
         let kn = nominal[k];
@@ -512,16 +619,36 @@ impl Planner {
         let hold = (leg / speed.max(0.5)).max(2.0 * track.radius_m() / speed.max(0.5));
         let t_reach = t_start + t_move;
         let t_release = t_start + ttc.max(t_move) + 0.5 * hold.min(4.0);
-        (Lateral { amp: need, t_start, t_reach, t_release, t_back: t_release + t_move.max(1.5), from: 0.0 }, side)
+        (
+            Lateral {
+                amp: need,
+                t_start,
+                t_reach,
+                t_release,
+                t_back: t_release + t_move.max(1.5),
+                from: 0.0,
+            },
+            side,
+        )
     }
 
     /// Plan from the current state.
-    pub fn plan<S: EnergyStrategy + ?Sized>(&mut self, inp: &PlanInput<'_>, predictor: Option<&dyn PowerPredictor>, strategy: &S) -> Plan {
+    pub fn plan<S: EnergyStrategy + ?Sized>(
+        &mut self,
+        inp: &PlanInput<'_>,
+        predictor: Option<&dyn PowerPredictor>,
+        strategy: &S,
+    ) -> Plan {
         let cruise = self.cfg.cruise_speed_mps;
         let nominal = self.build(inp, cruise, self.a_normal, None);
         // Threats: moving tracks that conflict with the nominal plan, earliest first.
         let mut threat: Option<(ObstacleTrack, f64)> = None;
-        let needed = self.cfg.aeps.clearance_max_m.max(self.cfg.normal.clearance_m) + inp.hull_radius_m;
+        let needed = self
+            .cfg
+            .aeps
+            .clearance_max_m
+            .max(self.cfg.normal.clearance_m)
+            + inp.hull_radius_m;
         for tr in inp.tracks {
             if let Some((ttc, _, _)) = Self::conflict(tr, &nominal, inp.t_s, needed)
                 && threat.is_none_or(|(_, t)| ttc < t)
@@ -532,7 +659,20 @@ impl Planner {
         let Some((track, ttc)) = threat else {
             self.offset = self.offset_decay(1.0 / self.cfg.replan_hz);
             let predicted = self.predict(predictor, &nominal);
-            return Plan { knots: nominal, kind: PlanKind::Patrol, mode: AvoidanceMode { clearance_m: 0.0, speed_mps: cruise, accel_limit_mps2: self.a_normal }, threat: None, time_to_conflict_s: f64::INFINITY, predicted, candidates: 0, smoother: None };
+            return Plan {
+                knots: nominal,
+                kind: PlanKind::Patrol,
+                mode: AvoidanceMode {
+                    clearance_m: 0.0,
+                    speed_mps: cruise,
+                    accel_limit_mps2: self.a_normal,
+                },
+                threat: None,
+                time_to_conflict_s: f64::INFINITY,
+                predicted,
+                candidates: 0,
+                smoother: None,
+            };
         };
         let mut candidates = 0u32;
         if self.case == Case::Aeps {
@@ -542,10 +682,17 @@ impl Planner {
                 for si in (0..a.speed_steps).rev() {
                     let v = lerp(a.speed_min_mps, a.speed_max_mps, si, a.speed_steps);
                     candidates += 1;
-                    let (lat, side) = self.lateral_for(inp, &nominal, &track, ttc, c, self.a_bus, v);
+                    let (lat, side) =
+                        self.lateral_for(inp, &nominal, &track, ttc, c, self.a_bus, v);
                     self.side = side;
                     let knots = self.build(inp, v, self.a_bus, Some(&lat));
-                    if Self::min_margin(std::slice::from_ref(&track), &knots, inp.t_s, inp.hull_radius_m) < c * 0.8 {
+                    if Self::min_margin(
+                        std::slice::from_ref(&track),
+                        &knots,
+                        inp.t_s,
+                        inp.hull_radius_m,
+                    ) < c * 0.8
+                    {
                         continue;
                     }
                     if !curvature_ok(&knots, a.mean_curvature_max_per_m) {
@@ -557,52 +704,107 @@ impl Planner {
                         continue;
                     }
                     self.offset = lat.amp;
-                    let mode = AvoidanceMode { clearance_m: c, speed_mps: v, accel_limit_mps2: self.a_bus };
-                    let (knots, status) = self.smooth(knots, &mode, &track, inp.t_s, inp.hull_radius_m);
+                    let mode = AvoidanceMode {
+                        clearance_m: c,
+                        speed_mps: v,
+                        accel_limit_mps2: self.a_bus,
+                    };
+                    let (knots, status) =
+                        self.smooth(knots, &mode, &track, inp.t_s, inp.hull_radius_m);
                     let predicted = self.predict(predictor, &knots);
-                    return Plan { knots, kind: PlanKind::Avoid, mode, threat: Some(track.id), time_to_conflict_s: ttc, predicted, candidates, smoother: status };
+                    return Plan {
+                        knots,
+                        kind: PlanKind::Avoid,
+                        mode,
+                        threat: Some(track.id),
+                        time_to_conflict_s: ttc,
+                        predicted,
+                        candidates,
+                        smoother: status,
+                    };
                 }
             }
         }
         let mode = self.normal_mode();
-        let (lat, side) = self.lateral_for(inp, &nominal, &track, ttc, mode.clearance_m, mode.accel_limit_mps2, mode.speed_mps);
+        let (lat, side) = self.lateral_for(
+            inp,
+            &nominal,
+            &track,
+            ttc,
+            mode.clearance_m,
+            mode.accel_limit_mps2,
+            mode.speed_mps,
+        );
         self.side = side;
         self.offset = lat.amp;
         let knots = self.build(inp, mode.speed_mps, mode.accel_limit_mps2, Some(&lat));
         let (knots, status) = self.smooth(knots, &mode, &track, inp.t_s, inp.hull_radius_m);
         let predicted = self.predict(predictor, &knots);
-        let kind = if self.case == Case::Aeps { PlanKind::AvoidFallback } else { PlanKind::Avoid };
-        Plan { knots, kind, mode, threat: Some(track.id), time_to_conflict_s: ttc, predicted, candidates, smoother: status }
+        let kind = if self.case == Case::Aeps {
+            PlanKind::AvoidFallback
+        } else {
+            PlanKind::Avoid
+        };
+        Plan {
+            knots,
+            kind,
+            mode,
+            threat: Some(track.id),
+            time_to_conflict_s: ttc,
+            predicted,
+            candidates,
+            smoother: status,
+        }
     }
 
-    fn predict(&mut self, predictor: Option<&dyn PowerPredictor>, knots: &[Knot]) -> Vec<PowerEstimate> {
+    fn predict(
+        &mut self,
+        predictor: Option<&dyn PowerPredictor>,
+        knots: &[Knot],
+    ) -> Vec<PowerEstimate> {
         match predictor {
             Some(p) => {
                 self.est.resize(knots.len(), PowerEstimate::default());
-                if p.predict(knots, &mut self.est).is_ok() { self.est.clone() } else { Vec::new() }
+                if p.predict(knots, &mut self.est).is_ok() {
+                    self.est.clone()
+                } else {
+                    Vec::new()
+                }
             }
             None => Vec::new(),
         }
     }
 
     /// Does the supply the strategy projects cover the predicted profile?
-    fn covered<S: EnergyStrategy + ?Sized>(&mut self, inp: &PlanInput<'_>, pred: &dyn PowerPredictor, strategy: &S, knots: &[Knot]) -> bool {
+    fn covered<S: EnergyStrategy + ?Sized>(
+        &mut self,
+        inp: &PlanInput<'_>,
+        pred: &dyn PowerPredictor,
+        strategy: &S,
+        knots: &[Knot],
+    ) -> bool {
         self.est.resize(knots.len(), PowerEstimate::default());
         self.times.clear();
         self.times.extend(knots.iter().map(|k| k.t_s));
         if pred.predict(knots, &mut self.est).is_err() {
             return false;
         }
-        let view = ProfileView { t_s: &self.times, estimates: &self.est };
+        let view = ProfileView {
+            t_s: &self.times,
+            estimates: &self.est,
+        };
         let z = 2.0;
         if view.peak_w(z) > self.p_max_w + self.cap_max_w {
             return false;
         }
-        let deficit = view.deficit_energy_j(self.p_max_w, z) / inp.bus.capacitor_efficiency.max(1e-6);
+        let deficit =
+            view.deficit_energy_j(self.p_max_w, z) / inp.bus.capacitor_efficiency.max(1e-6);
         if deficit <= 0.0 {
             return true;
         }
-        let lead = view.first_deficit_time_s(self.p_max_w, z).map_or(0.0, |t| (t - inp.t_s).max(0.0));
+        let lead = view
+            .first_deficit_time_s(self.p_max_w, z)
+            .map_or(0.0, |t| (t - inp.t_s).max(0.0));
         strategy.projected_capacitor_energy_j(&inp.bus, &view, lead) >= deficit
     }
 
@@ -614,7 +816,11 @@ impl Planner {
 }
 
 fn lerp(lo: f64, hi: f64, i: u32, n: u32) -> f64 {
-    if n <= 1 { hi } else { lo + (hi - lo) * f64::from(i) / f64::from(n - 1) }
+    if n <= 1 {
+        hi
+    } else {
+        lo + (hi - lo) * f64::from(i) / f64::from(n - 1)
+    }
 }
 
 fn curvature_ok(knots: &[Knot], max_mean: f64) -> bool {

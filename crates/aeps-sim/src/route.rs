@@ -224,7 +224,11 @@ impl PatrolRoute {
                 let a = pos(node);
                 let b = pos(next);
                 let f = remaining / grid.pitch_m;
-                waypoints.push([a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1]), altitude_m]);
+                waypoints.push([
+                    a[0] + f * (b[0] - a[0]),
+                    a[1] + f * (b[1] - a[1]),
+                    altitude_m,
+                ]);
                 break;
             }
             flown += grid.pitch_m;
@@ -267,7 +271,10 @@ impl PatrolRoute {
         }
         match last {
             Some(end) => end,
-            None => (self.waypoints.first().copied().unwrap_or([0.0; 3]), [1.0, 0.0, 0.0]),
+            None => (
+                self.waypoints.first().copied().unwrap_or([0.0; 3]),
+                [1.0, 0.0, 0.0],
+            ),
         }
     }
 
@@ -319,11 +326,20 @@ mod tests {
         let g = StreetGrid::new(&cfg).expect("valid");
         for seed in 0..50 {
             let r = PatrolRoute::along_streets(&cfg, 400.0, 12.0, seed).expect("route");
-            assert!((r.length_m() - 400.0).abs() < 1e-9, "seed {seed}: {}", r.length_m());
+            assert!(
+                (r.length_m() - 400.0).abs() < 1e-9,
+                "seed {seed}: {}",
+                r.length_m()
+            );
             for w in r.waypoints.windows(2) {
-                let on_x_street = (w[0][1] - w[1][1]).abs() < 1e-9 && g.nearest_street(w[0][1]).1 < 1e-9;
-                let on_y_street = (w[0][0] - w[1][0]).abs() < 1e-9 && g.nearest_street(w[0][0]).1 < 1e-9;
-                assert!(on_x_street || on_y_street, "seed {seed}: leg {w:?} is off the streets");
+                let on_x_street =
+                    (w[0][1] - w[1][1]).abs() < 1e-9 && g.nearest_street(w[0][1]).1 < 1e-9;
+                let on_y_street =
+                    (w[0][0] - w[1][0]).abs() < 1e-9 && g.nearest_street(w[0][0]).1 < 1e-9;
+                assert!(
+                    on_x_street || on_y_street,
+                    "seed {seed}: leg {w:?} is off the streets"
+                );
                 assert_eq!(w[0][2], 12.0);
             }
             let (start, _) = r.point_at_arc(0.0);

@@ -87,7 +87,10 @@ pub struct RouteConfig {
 
 impl Default for RouteConfig {
     fn default() -> Self {
-        RouteConfig { length_m: 400.0, altitude_m: 12.0 }
+        RouteConfig {
+            length_m: 400.0,
+            altitude_m: 12.0,
+        }
     }
 }
 
@@ -117,7 +120,12 @@ pub struct SimulationConfig {
 
 impl Default for SimulationConfig {
     fn default() -> Self {
-        SimulationConfig { dt_s: 0.01, time_limit_s: 240.0, telemetry_hz: 20.0, lidar_log_hz: 2.0 }
+        SimulationConfig {
+            dt_s: 0.01,
+            time_limit_s: 240.0,
+            telemetry_hz: 20.0,
+            lidar_log_hz: 2.0,
+        }
     }
 }
 
@@ -223,7 +231,10 @@ fn improve_message(msg: &str) -> String {
         let bad = rest.split('`').next().unwrap_or("");
         let expected: Vec<&str> = rest.split('`').skip(2).step_by(2).collect();
         if let Some(best) = expected.iter().min_by_key(|c| levenshtein(bad, c)) {
-            return format!("unknown field `{bad}`; did you mean `{best}`? (valid fields: {})", expected.join(", "));
+            return format!(
+                "unknown field `{bad}`; did you mean `{best}`? (valid fields: {})",
+                expected.join(", ")
+            );
         }
         return format!("unknown field `{bad}` (this section takes no fields)");
     }
@@ -234,7 +245,13 @@ fn improve_message(msg: &str) -> String {
 pub fn parse_scenario(src: &str, file: &str) -> Result<Scenario, ScenarioError> {
     let de = toml::Deserializer::parse(src).map_err(|e| {
         let (line, column) = e.span().map_or((0, 0), |s| line_col(src, s.start));
-        ScenarioError { file: file.to_string(), line, column, field: String::new(), message: format!("TOML syntax error: {}", e.message().trim()) }
+        ScenarioError {
+            file: file.to_string(),
+            line,
+            column,
+            field: String::new(),
+            message: format!("TOML syntax error: {}", e.message().trim()),
+        }
     })?;
     let parsed: Result<ScenarioFile, _> = serde_path_to_error::deserialize(de);
     let sf = parsed.map_err(|e| {
@@ -242,21 +259,42 @@ pub fn parse_scenario(src: &str, file: &str) -> Result<Scenario, ScenarioError> 
         let inner = e.into_inner();
         let (line, column) = inner.span().map_or((0, 0), |s| line_col(src, s.start));
         let field = if path == "." { String::new() } else { path };
-        ScenarioError { file: file.to_string(), line, column, field, message: improve_message(inner.message()) }
+        ScenarioError {
+            file: file.to_string(),
+            line,
+            column,
+            field,
+            message: improve_message(inner.message()),
+        }
     })?;
     validate(sf).map_err(|(field, message)| {
         let (line, column) = span_of(src, &field).map_or((0, 0), |s| line_col(src, s.start));
-        ScenarioError { file: file.to_string(), line, column, field, message }
+        ScenarioError {
+            file: file.to_string(),
+            line,
+            column,
+            field,
+            message,
+        }
     })
 }
 
 /// Read, parse and validate a scenario file.
 pub fn load_scenario(path: &Path) -> Result<Scenario, ScenarioError> {
     let name = path.display().to_string();
-    let err = |message: String| ScenarioError { file: name.clone(), line: 0, column: 0, field: String::new(), message };
+    let err = |message: String| ScenarioError {
+        file: name.clone(),
+        line: 0,
+        column: 0,
+        field: String::new(),
+        message,
+    };
     let meta = std::fs::metadata(path).map_err(|e| err(format!("cannot read: {e}")))?;
     if meta.len() > MAX_SCENARIO_BYTES {
-        return Err(err(format!("file is {} bytes; scenario files are limited to {MAX_SCENARIO_BYTES} bytes", meta.len())));
+        return Err(err(format!(
+            "file is {} bytes; scenario files are limited to {MAX_SCENARIO_BYTES} bytes",
+            meta.len()
+        )));
     }
     let src = std::fs::read_to_string(path).map_err(|e| err(format!("cannot read: {e}")))?;
     parse_scenario(&src, &name)
@@ -265,8 +303,13 @@ pub fn load_scenario(path: &Path) -> Result<Scenario, ScenarioError> {
 /// Split "section.field reason" or "field must be ..." messages into (path, message).
 fn split_field(msg: &str) -> (String, String) {
     match msg.split_once(' ') {
-        Some((field, rest)) if field.contains('.') && !field.ends_with(':') => (field.trim_end_matches(':').to_string(), rest.to_string()),
-        Some((field, rest)) if field.ends_with(':') && field.contains('.') => (field.trim_end_matches(':').to_string(), rest.trim().to_string()),
+        Some((field, rest)) if field.contains('.') && !field.ends_with(':') => {
+            (field.trim_end_matches(':').to_string(), rest.to_string())
+        }
+        Some((field, rest)) if field.ends_with(':') && field.contains('.') => (
+            field.trim_end_matches(':').to_string(),
+            rest.trim().to_string(),
+        ),
         _ => (String::new(), msg.to_string()),
     }
 }
@@ -283,43 +326,76 @@ pub fn validate(sf: ScenarioFile) -> Result<Scenario, (String, String)> {
     sf.lidar.validate().map_err(from_world)?;
     let r = &sf.route;
     if !(r.length_m.is_finite() && (20.0..=20_000.0).contains(&r.length_m)) {
-        return Err(("route.length_m".into(), format!("must be within 20..20000 m, got {}", r.length_m)));
+        return Err((
+            "route.length_m".into(),
+            format!("must be within 20..20000 m, got {}", r.length_m),
+        ));
     }
     if !(r.altitude_m.is_finite() && r.altitude_m > 1.0 && r.altitude_m < 120.0) {
-        return Err(("route.altitude_m".into(), format!("must be within 1..120 m, got {}", r.altitude_m)));
+        return Err((
+            "route.altitude_m".into(),
+            format!("must be within 1..120 m, got {}", r.altitude_m),
+        ));
     }
-    sf.airframe.validate().map_err(|(f, m)| (f.to_string(), m))?;
+    sf.airframe
+        .validate()
+        .map_err(|(f, m)| (f.to_string(), m))?;
     sf.power.validate().map_err(from_core)?;
     sf.wind.validate().map_err(from_core)?;
     sf.planner.validate().map_err(|(f, m)| (f.to_string(), m))?;
     let s = &sf.simulation;
     if !(s.dt_s.is_finite() && (1e-4..=0.05).contains(&s.dt_s)) {
-        return Err(("simulation.dt_s".into(), format!("must be within 0.0001..0.05 s, got {}", s.dt_s)));
+        return Err((
+            "simulation.dt_s".into(),
+            format!("must be within 0.0001..0.05 s, got {}", s.dt_s),
+        ));
     }
     if !(s.time_limit_s.is_finite() && s.time_limit_s > 1.0 && s.time_limit_s <= 3600.0) {
-        return Err(("simulation.time_limit_s".into(), format!("must be within 1..3600 s, got {}", s.time_limit_s)));
+        return Err((
+            "simulation.time_limit_s".into(),
+            format!("must be within 1..3600 s, got {}", s.time_limit_s),
+        ));
     }
-    for (f, v) in [("simulation.telemetry_hz", s.telemetry_hz), ("simulation.lidar_log_hz", s.lidar_log_hz)] {
+    for (f, v) in [
+        ("simulation.telemetry_hz", s.telemetry_hz),
+        ("simulation.lidar_log_hz", s.lidar_log_hz),
+    ] {
         if !(v.is_finite() && v > 0.0 && v <= 1.0 / s.dt_s + 1e-9) {
-            return Err((f.into(), format!("must be > 0 and at most the physics rate {} Hz, got {v}", 1.0 / s.dt_s)));
+            return Err((
+                f.into(),
+                format!(
+                    "must be > 0 and at most the physics rate {} Hz, got {v}",
+                    1.0 / s.dt_s
+                ),
+            ));
         }
     }
     if sf.lidar.rate_hz > 1.0 / s.dt_s + 1e-9 {
-        return Err(("lidar.rate_hz".into(), format!("must be at most the physics rate {} Hz", 1.0 / s.dt_s)));
+        return Err((
+            "lidar.rate_hz".into(),
+            format!("must be at most the physics rate {} Hz", 1.0 / s.dt_s),
+        ));
     }
     let m = &sf.metrics.agility;
     for (f, v) in [
         ("metrics.agility.power_reference_w", m.power_reference_w),
-        ("metrics.agility.curvature_reference_per_m", m.curvature_reference_per_m),
+        (
+            "metrics.agility.curvature_reference_per_m",
+            m.curvature_reference_per_m,
+        ),
         ("metrics.agility.safety_reference_m", m.safety_reference_m),
-        ("metrics.complexity.sample_spacing_m", sf.metrics.complexity.sample_spacing_m),
+        (
+            "metrics.complexity.sample_spacing_m",
+            sf.metrics.complexity.sample_spacing_m,
+        ),
     ] {
         if !(v.is_finite() && v > 0.0) {
             return Err((f.into(), format!("must be a finite number > 0, got {v}")));
         }
     }
     let model = AnyPowerModel::from(&sf.airframe.power_model);
-    aeps_core::feasibility::check_hover_feasible(&model, &sf.power).map_err(|e| ("power".to_string(), e.to_string()))?;
+    aeps_core::feasibility::check_hover_feasible(&model, &sf.power)
+        .map_err(|e| ("power".to_string(), e.to_string()))?;
     Ok(Scenario { file: sf, model })
 }
 
@@ -336,7 +412,8 @@ mod tests {
 
     #[test]
     fn unknown_field_names_nearest() {
-        let e = parse_scenario("name = \"t\"\n[power.battery]\nmax_pwer_w = 3\n", "t.toml").unwrap_err();
+        let e = parse_scenario("name = \"t\"\n[power.battery]\nmax_pwer_w = 3\n", "t.toml")
+            .unwrap_err();
         assert_eq!(e.line, 3, "{e}");
         assert!(e.message.contains("did you mean `max_power_w`"), "{e}");
         assert!(e.field.contains("power.battery"), "{e}");
@@ -344,8 +421,16 @@ mod tests {
 
     #[test]
     fn out_of_range_points_at_the_key() {
-        let e = parse_scenario("name = \"t\"\n\n[power.battery]\nmax_power_w = -5.0\n", "t.toml").unwrap_err();
-        assert_eq!((e.line, e.field.as_str()), (4, "power.battery.max_power_w"), "{e}");
+        let e = parse_scenario(
+            "name = \"t\"\n\n[power.battery]\nmax_power_w = -5.0\n",
+            "t.toml",
+        )
+        .unwrap_err();
+        assert_eq!(
+            (e.line, e.field.as_str()),
+            (4, "power.battery.max_power_w"),
+            "{e}"
+        );
         assert!(e.message.contains("-5"), "{e}");
     }
 }

@@ -55,11 +55,23 @@ impl Default for AirframeConfig {
 impl AirframeConfig {
     /// Check the ranges. Errors are `(field path, message)`.
     pub fn validate(&self) -> Result<(), (&'static str, String)> {
-        if !self.size_m.iter().all(|s| s.is_finite() && *s > 0.01 && *s < 5.0) {
-            return Err(("airframe.size_m", format!("each side must be within 0.01..5 m, got {:?}", self.size_m)));
+        if !self
+            .size_m
+            .iter()
+            .all(|s| s.is_finite() && *s > 0.01 && *s < 5.0)
+        {
+            return Err((
+                "airframe.size_m",
+                format!("each side must be within 0.01..5 m, got {:?}", self.size_m),
+            ));
         }
         let checks = [
-            ("airframe.attitude_time_constant_s", self.attitude_time_constant_s, 0.0, 2.0),
+            (
+                "airframe.attitude_time_constant_s",
+                self.attitude_time_constant_s,
+                0.0,
+                2.0,
+            ),
             ("airframe.tilt_limit_deg", self.tilt_limit_deg, 5.0, 89.0),
             ("airframe.position_gain", self.position_gain, 0.0, 100.0),
             ("airframe.velocity_gain", self.velocity_gain, 0.0, 100.0),
@@ -71,14 +83,21 @@ impl AirframeConfig {
         }
         let m = AnyPowerModel::from(&self.power_model).mass_kg();
         if !(m.is_finite() && m > 0.05 && m < 100.0) {
-            return Err(("airframe.power_model", format!("airframe mass must be within 0.05..100 kg, got {m}")));
+            return Err((
+                "airframe.power_model",
+                format!("airframe mass must be within 0.05..100 kg, got {m}"),
+            ));
         }
         Ok(())
     }
     /// Half extents of the hull (m).
     #[must_use]
     pub fn half_extents_m(&self) -> [f64; 3] {
-        [self.size_m[0] / 2.0, self.size_m[1] / 2.0, self.size_m[2] / 2.0]
+        [
+            self.size_m[0] / 2.0,
+            self.size_m[1] / 2.0,
+            self.size_m[2] / 2.0,
+        ]
     }
 }
 
@@ -111,7 +130,11 @@ impl UavModel {
     /// A UAV hovering level.
     #[must_use]
     pub fn new(cfg: AirframeConfig) -> Self {
-        UavModel { cfg, model: AnyPowerModel::from(&cfg.power_model), axis: Vec3::Z }
+        UavModel {
+            cfg,
+            model: AnyPowerModel::from(&cfg.power_model),
+            axis: Vec3::Z,
+        }
     }
     /// The power model.
     #[must_use]
@@ -132,16 +155,33 @@ impl UavModel {
     /// Commanded acceleration to track `reference` from state `(p, v)`.
     #[must_use]
     pub fn track(&self, reference: &Knot, p: Vec3, v: Vec3) -> Vec3 {
-        reference.acceleration + (reference.position - p) * self.cfg.position_gain + (reference.velocity - v) * self.cfg.velocity_gain
+        reference.acceleration
+            + (reference.position - p) * self.cfg.position_gain
+            + (reference.velocity - v) * self.cfg.velocity_gain
     }
 
     /// Apply the power and tilt limits and the attitude lag to a commanded
     /// acceleration, given the power the bus can deliver this step.
-    pub fn demand(&mut self, accel_cmd: Vec3, velocity: Vec3, wind: Vec3, available_w: f64, dt_s: f64) -> ThrustDemand {
-        let state = FlightState { velocity, acceleration: Vec3::ZERO, wind };
+    pub fn demand(
+        &mut self,
+        accel_cmd: Vec3,
+        velocity: Vec3,
+        wind: Vec3,
+        available_w: f64,
+        dt_s: f64,
+    ) -> ThrustDemand {
+        let state = FlightState {
+            velocity,
+            acceleration: Vec3::ZERO,
+            wind,
+        };
         let pm = PowerMotion::new(&self.model);
         let (mut accel, power_clipped) = pm.clip_acceleration(accel_cmd, available_w, &state);
-        let mut binding = if power_clipped { BindingLimit::Power } else { BindingLimit::None };
+        let mut binding = if power_clipped {
+            BindingLimit::Power
+        } else {
+            BindingLimit::None
+        };
         let m = self.model.mass_kg();
         let b = pm.base_thrust_n(&state);
         let mut t_des = accel * m + b;
@@ -150,29 +190,58 @@ impl UavModel {
         let h = t_des.horizontal_norm();
         if t_des.z <= 0.0 || h > tan_max * t_des.z {
             let z = t_des.z.max(0.2 * m * G);
-            let scale = if h > 0.0 { (tan_max * z / h).min(1.0) } else { 1.0 };
+            let scale = if h > 0.0 {
+                (tan_max * z / h).min(1.0)
+            } else {
+                1.0
+            };
             t_des = Vec3::new(t_des.x * scale, t_des.y * scale, z);
             accel = (t_des - b) / m;
             binding = BindingLimit::Tilt;
         }
         let dir = t_des.normalized().unwrap_or(Vec3::Z);
         let tau = self.cfg.attitude_time_constant_s;
-        let alpha = if tau > 0.0 { (dt_s / tau).min(1.0) } else { 1.0 };
-        self.axis = (self.axis + (dir - self.axis) * alpha).normalized().unwrap_or(Vec3::Z);
+        let alpha = if tau > 0.0 {
+            (dt_s / tau).min(1.0)
+        } else {
+            1.0
+        };
+        self.axis = (self.axis + (dir - self.axis) * alpha)
+            .normalized()
+            .unwrap_or(Vec3::Z);
         // The rotors produce thrust along the axis they have; project the demand.
         let thrust = t_des.dot(self.axis).max(0.0);
         let load_w = self.model.power_at_thrust_w(thrust, velocity - wind);
-        ThrustDemand { accel, accel_requested: accel_cmd, axis: self.axis, thrust_n: thrust, load_w, binding }
+        ThrustDemand {
+            accel,
+            accel_requested: accel_cmd,
+            axis: self.axis,
+            thrust_n: thrust,
+            load_w,
+            binding,
+        }
     }
 
     /// The thrust (N) that `delivered_w` buys when the bus could not serve the demand.
     #[must_use]
-    pub fn thrust_for_delivered(&self, demand: &ThrustDemand, delivered_w: f64, velocity: Vec3, wind: Vec3) -> f64 {
+    pub fn thrust_for_delivered(
+        &self,
+        demand: &ThrustDemand,
+        delivered_w: f64,
+        velocity: Vec3,
+        wind: Vec3,
+    ) -> f64 {
         if delivered_w >= demand.load_w - 1e-9 {
             return demand.thrust_n;
         }
-        let state = FlightState { velocity, acceleration: Vec3::ZERO, wind };
-        PowerMotion::new(&self.model).max_thrust_n(delivered_w, &state).min(demand.thrust_n)
+        let state = FlightState {
+            velocity,
+            acceleration: Vec3::ZERO,
+            wind,
+        };
+        PowerMotion::new(&self.model)
+            .max_thrust_n(delivered_w, &state)
+            .min(demand.thrust_n)
     }
 
     /// Total external force except gravity (N): thrust along the axis plus the
@@ -191,7 +260,11 @@ impl UavModel {
         let c = Vec3::Z.cross(a);
         let w = 1.0 + Vec3::Z.dot(a);
         let n = (c.norm_squared() + w * w).sqrt();
-        let q_align = if n > 1e-9 { [c.x / n, c.y / n, c.z / n, w / n] } else { [1.0, 0.0, 0.0, 0.0] };
+        let q_align = if n > 1e-9 {
+            [c.x / n, c.y / n, c.z / n, w / n]
+        } else {
+            [1.0, 0.0, 0.0, 0.0]
+        };
         quat_mul(q_align, q_yaw)
     }
 }
@@ -220,9 +293,17 @@ pub fn sample_trajectory(knots: &[Knot], t_s: f64) -> Option<Knot> {
         return Some(*first);
     }
     if t_s >= last.t_s {
-        return Some(Knot { t_s, position: last.position + last.velocity * 0.0, velocity: last.velocity, acceleration: Vec3::ZERO });
+        return Some(Knot {
+            t_s,
+            position: last.position + last.velocity * 0.0,
+            velocity: last.velocity,
+            acceleration: Vec3::ZERO,
+        });
     }
-    let k = knots.partition_point(|k| k.t_s <= t_s).saturating_sub(1).min(knots.len() - 2);
+    let k = knots
+        .partition_point(|k| k.t_s <= t_s)
+        .saturating_sub(1)
+        .min(knots.len() - 2);
     let (a, b) = (&knots[k], &knots[k + 1]);
     let h = b.t_s - a.t_s;
     if h <= 0.0 {
@@ -234,14 +315,20 @@ pub fn sample_trajectory(knots: &[Knot], t_s: f64) -> Option<Knot> {
     let h10 = s3 - 2.0 * s2 + s;
     let h01 = -2.0 * s3 + 3.0 * s2;
     let h11 = s3 - s2;
-    let position = a.position * h00 + a.velocity * (h10 * h) + b.position * h01 + b.velocity * (h11 * h);
+    let position =
+        a.position * h00 + a.velocity * (h10 * h) + b.position * h01 + b.velocity * (h11 * h);
     let d00 = (6.0 * s2 - 6.0 * s) / h;
     let d10 = 3.0 * s2 - 4.0 * s + 1.0;
     let d01 = (-6.0 * s2 + 6.0 * s) / h;
     let d11 = 3.0 * s2 - 2.0 * s;
     let velocity = a.position * d00 + a.velocity * d10 + b.position * d01 + b.velocity * d11;
     let acceleration = a.acceleration * (1.0 - s) + b.acceleration * s;
-    Some(Knot { t_s, position, velocity, acceleration })
+    Some(Knot {
+        t_s,
+        position,
+        velocity,
+        acceleration,
+    })
 }
 
 #[cfg(test)]
@@ -259,7 +346,13 @@ mod tests {
     #[test]
     fn power_limit_binds_for_hard_command() {
         let mut u = UavModel::new(AirframeConfig::default());
-        let d = u.demand(Vec3::new(20.0, 0.0, 0.0), Vec3::ZERO, Vec3::ZERO, 160.0, 0.01);
+        let d = u.demand(
+            Vec3::new(20.0, 0.0, 0.0),
+            Vec3::ZERO,
+            Vec3::ZERO,
+            160.0,
+            0.01,
+        );
         assert_eq!(d.binding, BindingLimit::Power);
         assert!(d.accel.x < 20.0);
     }
@@ -269,7 +362,12 @@ mod tests {
         let k: Vec<Knot> = (0..5)
             .map(|i| {
                 let t = f64::from(i) * 0.5;
-                Knot { t_s: t, position: Vec3::new(2.0 * t, 0.0, 10.0), velocity: Vec3::new(2.0, 0.0, 0.0), acceleration: Vec3::ZERO }
+                Knot {
+                    t_s: t,
+                    position: Vec3::new(2.0 * t, 0.0, 10.0),
+                    velocity: Vec3::new(2.0, 0.0, 0.0),
+                    acceleration: Vec3::ZERO,
+                }
             })
             .collect();
         let s = sample_trajectory(&k, 1.3).unwrap();

@@ -297,7 +297,9 @@ impl WorldConfig {
             check(field, f64::from(count), 0.0, MAX_OBSTACLES as f64, "")?;
         }
         let pitch = self.block_m + self.street_width_m;
-        let blocks = ((self.size_m - self.street_width_m) / pitch).floor().max(1.0);
+        let blocks = ((self.size_m - self.street_width_m) / pitch)
+            .floor()
+            .max(1.0);
         let total = blocks * blocks * f64::from(self.buildings_per_block)
             + f64::from(self.vehicle_count)
             + f64::from(self.falling_object_count)
@@ -397,7 +399,13 @@ impl WorldConfig {
             100.0,
             "m",
         )?;
-        check("nominal_speed_mps", self.nominal_speed_mps, 0.1, 100.0, "m/s")?;
+        check(
+            "nominal_speed_mps",
+            self.nominal_speed_mps,
+            0.1,
+            100.0,
+            "m/s",
+        )?;
         check(
             "encounter_time_offset_s",
             self.encounter_time_offset_s,
@@ -682,7 +690,9 @@ fn finite3(what: &str, p: [f64; 3]) -> Result<(), WorldError> {
     if p.iter().all(|c| c.is_finite()) {
         Ok(())
     } else {
-        Err(WorldError::InvalidArgument(format!("{what} must be finite, got {p:?}")))
+        Err(WorldError::InvalidArgument(format!(
+            "{what} must be finite, got {p:?}"
+        )))
     }
 }
 
@@ -781,9 +791,12 @@ fn route_nodes(route: &PatrolRoute, grid: &StreetGrid) -> Vec<RouteNode> {
 
 /// Uniform draw in `[lo, hi]` (returns `lo` when the range is empty).
 fn draw(rng: &mut ChaCha8Rng, lo: f64, hi: f64) -> f64 {
-    if hi > lo { rng.random_range(lo..=hi) } else { lo }
+    if hi > lo {
+        rng.random_range(lo..=hi)
+    } else {
+        lo
+    }
 }
-
 
 /// Where encounters may be scheduled on the route.
 struct Schedule {
@@ -815,9 +828,21 @@ fn quat_axes(q: Rotation) -> [[f64; 3]; 3] {
         (0.0, 0.0, 0.0, 1.0)
     };
     [
-        [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y + w * z), 2.0 * (x * z - w * y)],
-        [2.0 * (x * y - w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z + w * x)],
-        [2.0 * (x * z + w * y), 2.0 * (y * z - w * x), 1.0 - 2.0 * (x * x + y * y)],
+        [
+            1.0 - 2.0 * (y * y + z * z),
+            2.0 * (x * y + w * z),
+            2.0 * (x * z - w * y),
+        ],
+        [
+            2.0 * (x * y - w * z),
+            1.0 - 2.0 * (x * x + z * z),
+            2.0 * (y * z + w * x),
+        ],
+        [
+            2.0 * (x * z + w * y),
+            2.0 * (y * z - w * x),
+            1.0 - 2.0 * (x * x + y * y),
+        ],
     ]
 }
 
@@ -849,6 +874,15 @@ impl World {
         let mut physics = PhysicsWorld::new();
         physics.gravity = Vector::new(0.0, 0.0, -(cfg.gravity_mps2 as f32));
         physics.integration_parameters.num_solver_iterations = cfg.physics_substeps as usize;
+        // No continuous collision detection: at the speeds of this world (tens of m/s),
+        // a body moves a few decimetres per 10 ms step, less than the smallest obstacle
+        // plus a hull, so nothing tunnels; and a UAV that sinks into an obstacle within a
+        // step is a collision anyway (clearance 0). Rapier would otherwise sweep every
+        // fast dynamic body each step (a third of the step's cost here).
+        physics.integration_parameters.max_ccd_substeps = 0;
+        // Broad-phase leaves fattened in proportion to the shape: a car or UAV moving a
+        // few centimetres per step then leaves the tree untouched for several steps.
+        physics.broad_phase.adaptive_change_detection_margin = true;
         physics.insert_collider(
             ColliderBuilder::new(SharedShape::halfspace(Vector::Z)).user_data(TAG_GROUND),
             None,
@@ -911,7 +945,11 @@ impl World {
                     let sy = avail_y * draw(&mut rng, 0.6, 1.0);
                     let ox = draw(&mut rng, 0.0, avail_x - sx);
                     let oy = draw(&mut rng, 0.0, avail_y - sy);
-                    let h = draw(&mut rng, cfg.building_height_min_m, cfg.building_height_max_m);
+                    let h = draw(
+                        &mut rng,
+                        cfg.building_height_min_m,
+                        cfg.building_height_max_m,
+                    );
                     let min_x = x0 + f64::from(c) * lot_x + cfg.setback_m + ox;
                     let min_y = y0 + f64::from(r) * lot_y + cfg.setback_m + oy;
                     self.add_obstacle(
@@ -983,8 +1021,16 @@ impl World {
             let (arc, point, dir) = match node {
                 Some(n) => {
                     // Along the street that crosses the route's leg at this node.
-                    let axis = if n.tangent[0].abs() >= n.tangent[1].abs() { 1 } else { 0 };
-                    (n.arc_m, n.point, unit_axis(axis, if head_on { 1.0 } else { -1.0 }))
+                    let axis = if n.tangent[0].abs() >= n.tangent[1].abs() {
+                        1
+                    } else {
+                        0
+                    };
+                    (
+                        n.arc_m,
+                        n.point,
+                        unit_axis(axis, if head_on { 1.0 } else { -1.0 }),
+                    )
                 }
                 None => {
                     let (p, t) = route.point_at_arc(s);
@@ -1001,7 +1047,11 @@ impl World {
                     (point[2] + vertical * cfg.uav_altitude_offset_max_m).max(half[2] + 0.1),
                 ),
             };
-            let anchor = [point[0] + offset * right[0], point[1] + offset * right[1], z];
+            let anchor = [
+                point[0] + offset * right[0],
+                point[1] + offset * right[1],
+                z,
+            ];
             let axis = if dir[0] != 0.0 { 0 } else { 1 };
             let (m, sign) = (anchor[axis], dir[axis]);
             let (lo, hi) = (schedule.lim + park_start, schedule.lim + park_end);
@@ -1054,8 +1104,11 @@ impl World {
                 );
             }
             let yaw = draw(&mut rng, 0.0, core::f64::consts::TAU);
-            let release_distance_m =
-                draw(&mut rng, cfg.release_distance_min_m, cfg.release_distance_max_m);
+            let release_distance_m = draw(
+                &mut rng,
+                cfg.release_distance_min_m,
+                cfg.release_distance_max_m,
+            );
 
             let (p, t) = route.point_at_arc(s);
             let r = right_of(t);
@@ -1075,7 +1128,11 @@ impl World {
                 f64::INFINITY
             };
             let release_velocity = if t_cross.is_finite() {
-                [-lateral * left[0] / t_cross, -lateral * left[1] / t_cross, 0.0]
+                [
+                    -lateral * left[0] / t_cross,
+                    -lateral * left[1] / t_cross,
+                    0.0,
+                ]
             } else {
                 [0.0; 3]
             };
@@ -1220,7 +1277,11 @@ impl World {
             ObstacleClass::Vehicle | ObstacleClass::Uav => {
                 let speed = dot(velocity, velocity).sqrt();
                 let dir = if speed > 0.0 {
-                    [velocity[0] / speed, velocity[1] / speed, velocity[2] / speed]
+                    [
+                        velocity[0] / speed,
+                        velocity[1] / speed,
+                        velocity[2] / speed,
+                    ]
                 } else {
                     [1.0, 0.0, 0.0]
                 };
@@ -1242,22 +1303,20 @@ impl World {
                     Motion::Mover(path),
                 )
             }
-            ObstacleClass::FallingObject => {
-                self.add_obstacle(
-                    class,
-                    RigidBodyBuilder::dynamic().linvel(v3(velocity)),
-                    center,
-                    Rotation::IDENTITY,
-                    half_extents,
-                    Some(self.cfg.falling_object_mass_kg),
-                    Motion::Falling(FallingState {
-                        release_point: center,
-                        release_distance_m: 0.0,
-                        release_velocity: velocity,
-                        released_at_s: Some(self.time_s),
-                    }),
-                )
-            }
+            ObstacleClass::FallingObject => self.add_obstacle(
+                class,
+                RigidBodyBuilder::dynamic().linvel(v3(velocity)),
+                center,
+                Rotation::IDENTITY,
+                half_extents,
+                Some(self.cfg.falling_object_mass_kg),
+                Motion::Falling(FallingState {
+                    release_point: center,
+                    release_distance_m: 0.0,
+                    release_velocity: velocity,
+                    released_at_s: Some(self.time_s),
+                }),
+            ),
         };
         self.refresh_after_motion();
         self.physics.detect_collisions(&(), &());
@@ -1321,7 +1380,10 @@ impl World {
 
     fn uav_body(&self, h: UavHandle) -> Result<&RigidBody, WorldError> {
         let body = self.uav(h)?.body;
-        self.physics.bodies.get(body).ok_or(WorldError::UnknownUav(h.0))
+        self.physics
+            .bodies
+            .get(body)
+            .ok_or(WorldError::UnknownUav(h.0))
     }
 
     /// Sets the external force on a UAV (N, world frame), held for every following
@@ -1466,7 +1528,8 @@ impl World {
             let Motion::Mover(path) = o.motion else {
                 continue;
             };
-            if path.travel(t_s) == path.travel(t_next) && path.travel(t_s) == path.travel(t_s - dt_s)
+            if path.travel(t_s) == path.travel(t_next)
+                && path.travel(t_s) == path.travel(t_s - dt_s)
             {
                 continue;
             }
@@ -1495,7 +1558,12 @@ impl World {
                 CollisionEvent::Started(a, b, _) => (a, b, true),
                 CollisionEvent::Stopped(a, b, _) => (a, b, false),
             };
-            let tag = |h: ColliderHandle| self.physics.colliders.get(h).and_then(|c| decode_tag(c.user_data));
+            let tag = |h: ColliderHandle| {
+                self.physics
+                    .colliders
+                    .get(h)
+                    .and_then(|c| decode_tag(c.user_data))
+            };
             for (me, other) in [(h1, h2), (h2, h1)] {
                 if let (Some(ContactTarget::Uav(uav)), Some(target)) = (tag(me), tag(other)) {
                     self.events.push(if started {
@@ -1647,9 +1715,16 @@ impl World {
             .colliders
             .get(uav.collider)
             .ok_or(WorldError::UnknownUav(h.0))?;
-        let pose = *co.position();
+        // The body's pose, not the collider's: a teleported UAV's collider only follows
+        // at the next step.
+        let pose = *self
+            .physics
+            .bodies
+            .get(uav.body)
+            .ok_or(WorldError::UnknownUav(h.0))?
+            .position();
         let shape = co.shape();
-        let aabb = co.compute_aabb();
+        let aabb = shape.compute_aabb(&pose);
         let (amin, amax) = (f3(aabb.mins), f3(aabb.maxs));
         let exact = |other: ColliderHandle, bound: f64| -> f64 {
             self.physics
@@ -1662,29 +1737,74 @@ impl World {
         // The ground is the half-space z <= 0: the hull's lowest point is its AABB's.
         per[0] = amin[2].max(0.0);
 
-        // Buildings: the box with the smallest lower bound first, then only boxes whose
-        // bound beats the best exact distance.
+        // Buildings: exact distances for the few boxes with the smallest lower bounds,
+        // then for any other box whose bound still beats the best exact distance.
+        const K: usize = 4;
         let boxes = &self.static_scene.boxes;
         let lb = |b: &StaticBox| aabb_gap(amin, amax, b.min, b.max);
-        if let Some(first) = boxes.iter().min_by(|a, b| lb(a).total_cmp(&lb(b))) {
-            let mut best = exact(self.obstacles[first.id as usize].collider, lb(first));
-            for b in boxes {
-                if b.id != first.id && lb(b) < best {
-                    best = best.min(exact(self.obstacles[b.id as usize].collider, lb(b)));
+        let mut nearest = [(f64::INFINITY, usize::MAX); K];
+        for (k, b) in boxes.iter().enumerate() {
+            let d = lb(b);
+            if d < nearest[K - 1].0 {
+                let mut j = K - 1;
+                while j > 0 && nearest[j - 1].0 > d {
+                    nearest[j] = nearest[j - 1];
+                    j -= 1;
+                }
+                nearest[j] = (d, k);
+            }
+        }
+        let mut best = f64::INFINITY;
+        for &(d, k) in &nearest {
+            if k != usize::MAX && d < best {
+                best = best.min(exact(self.obstacles[boxes[k].id as usize].collider, d));
+            }
+        }
+        if boxes.len() > K && nearest[K - 1].0 < best {
+            for (k, b) in boxes.iter().enumerate() {
+                let d = lb(b);
+                if d < best && !nearest.iter().any(|n| n.1 == k) {
+                    best = best.min(exact(self.obstacles[b.id as usize].collider, d));
                 }
             }
-            per[1] = best;
         }
-        // Moving obstacles.
-        for b in &self.dynamic_boxes {
-            let o = &self.obstacles[b.id as usize];
+        per[1] = best;
+        // Moving obstacles: per class, the smallest lower bound first, then the rest
+        // whose bound beats the best exact distance.
+        let bound = |b: &OrientedBox| {
             let hh = b.aabb_half();
-            let bmin = [b.center[0] - hh[0], b.center[1] - hh[1], b.center[2] - hh[2]];
-            let bmax = [b.center[0] + hh[0], b.center[1] + hh[1], b.center[2] + hh[2]];
-            let bound = aabb_gap(amin, amax, bmin, bmax);
-            let k = o.class.clearance_index();
-            if bound < per[k] {
-                per[k] = per[k].min(exact(o.collider, bound));
+            let bmin = [
+                b.center[0] - hh[0],
+                b.center[1] - hh[1],
+                b.center[2] - hh[2],
+            ];
+            let bmax = [
+                b.center[0] + hh[0],
+                b.center[1] + hh[1],
+                b.center[2] + hh[2],
+            ];
+            aabb_gap(amin, amax, bmin, bmax)
+        };
+        let class_of = |b: &OrientedBox| self.obstacles[b.id as usize].class.clearance_index();
+        let mut first = [(f64::INFINITY, usize::MAX); 5];
+        for (k, b) in self.dynamic_boxes.iter().enumerate() {
+            let (lb, c) = (bound(b), class_of(b));
+            if lb < first[c].0 {
+                first[c] = (lb, k);
+            }
+        }
+        for (c, &(lb, k)) in first.iter().enumerate() {
+            if let Some(b) = self.dynamic_boxes.get(k) {
+                per[c] = exact(self.obstacles[b.id as usize].collider, lb);
+            }
+        }
+        for (k, b) in self.dynamic_boxes.iter().enumerate() {
+            let c = class_of(b);
+            if k != first[c].1 {
+                let lb = bound(b);
+                if lb < per[c] {
+                    per[c] = per[c].min(exact(self.obstacles[b.id as usize].collider, lb));
+                }
             }
         }
         // Other inserted UAVs count as UAVs.
@@ -1694,7 +1814,10 @@ impl World {
             }
         }
         let min_m = per.iter().copied().fold(f64::INFINITY, f64::min);
-        Ok(Clearance { min_m, per_class: per })
+        Ok(Clearance {
+            min_m,
+            per_class: per,
+        })
     }
 
     /// The moving obstacles (vehicles, falling objects, other UAVs) whose surface is
@@ -1798,9 +1921,15 @@ impl World {
     /// Casts a ray through rapier's query pipeline (the reference for
     /// [`World::cast_ray`]; solid shapes, inserted UAVs excluded).
     #[must_use]
-    pub fn cast_ray_rapier(&self, origin: [f64; 3], dir: [f64; 3], max_range_m: f64) -> Option<RayHit> {
+    pub fn cast_ray_rapier(
+        &self,
+        origin: [f64; 3],
+        dir: [f64; 3],
+        max_range_m: f64,
+    ) -> Option<RayHit> {
         let n = dot(dir, dir).sqrt();
-        if !(n > 0.0 && n.is_finite() && max_range_m > 0.0 && origin.iter().all(|c| c.is_finite())) {
+        if !(n > 0.0 && n.is_finite() && max_range_m > 0.0 && origin.iter().all(|c| c.is_finite()))
+        {
             return None;
         }
         let d = [dir[0] / n, dir[1] / n, dir[2] / n];
@@ -1810,7 +1939,12 @@ impl World {
         let (h, toi) = self
             .physics
             .cast_ray(&ray, max_range_m as f32, true, filter)?;
-        let obstacle = match self.physics.colliders.get(h).and_then(|c| decode_tag(c.user_data)) {
+        let obstacle = match self
+            .physics
+            .colliders
+            .get(h)
+            .and_then(|c| decode_tag(c.user_data))
+        {
             Some(ContactTarget::Obstacle(id)) => Some(id),
             _ => None,
         };

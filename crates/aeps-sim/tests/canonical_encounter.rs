@@ -7,12 +7,12 @@
 //! Known gap (issue 4): neither flight keeps the full planned clearance yet: the
 //! controller's tracking lag on a 0.9 s dodge costs 0.4-1 m (numbers printed).
 
+use aeps_core::G;
 use aeps_core::Vec3;
 use aeps_core::bus::{PowerBus, PowerSystemConfig};
 use aeps_core::ems::{PredictiveConfig, PredictiveStrategy, RuleBasedConfig, RuleBasedStrategy};
 use aeps_core::predictor::{Knot, PhysicsPredictor};
 use aeps_core::propulsion::AnyPowerModel;
-use aeps_core::G;
 use aeps_sim::planner::{Case, ObstacleTrack, PlanInput, PlanKind, Planner, PlannerConfig};
 use aeps_sim::route::PatrolRoute;
 use aeps_sim::uav::{AirframeConfig, UavModel, sample_trajectory};
@@ -22,7 +22,12 @@ const HULL: f64 = 0.25;
 fn object() -> ObstacleTrack {
     // A dustbin 4.5 m ahead on the route, 5.8 m above patrol altitude, already
     // falling: it crosses patrol altitude 0.9 s from now, when the UAV would be below it.
-    ObstacleTrack { id: 1, position: Vec3::new(4.5, 0.0, 17.8), velocity: Vec3::new(0.0, 0.0, -2.0), half_extents: Vec3::new(0.3, 0.3, 0.45) }
+    ObstacleTrack {
+        id: 1,
+        position: Vec3::new(4.5, 0.0, 17.8),
+        velocity: Vec3::new(0.0, 0.0, -2.0),
+        half_extents: Vec3::new(0.3, 0.3, 0.45),
+    }
 }
 
 fn margin(p: Vec3, t: f64) -> f64 {
@@ -41,7 +46,10 @@ fn fly(knots: &[Knot], cap_soc: f64) -> (f64, f64) {
     bus.capacitor_mut().set_soc(cap_soc);
     // The flight holds the capacitor's state: it serves peaks but is not recharged
     // during the 3 s, so the two flights differ only in its initial charge.
-    let mut ems = RuleBasedStrategy::new(RuleBasedConfig { charge_power_w: 0.0, ..RuleBasedConfig::default() });
+    let mut ems = RuleBasedStrategy::new(RuleBasedConfig {
+        charge_power_w: 0.0,
+        ..RuleBasedConfig::default()
+    });
     let (mut p, mut v) = (knots[0].position, knots[0].velocity);
     let dt = 0.01;
     let mut min_margin = f64::INFINITY;
@@ -66,7 +74,15 @@ fn fly(knots: &[Knot], cap_soc: f64) -> (f64, f64) {
 fn charged_capacitor_keeps_the_plan_empty_one_does_not() {
     let model = AnyPowerModel::from(&AirframeConfig::default().power_model);
     let route = PatrolRoute::new(vec![[0.0, 0.0, 12.0], [200.0, 0.0, 12.0]]).unwrap();
-    let mut planner = Planner::new(PlannerConfig::default(), Case::Aeps, route, model, 160.0, 300.0, 12.0);
+    let mut planner = Planner::new(
+        PlannerConfig::default(),
+        Case::Aeps,
+        route,
+        model,
+        160.0,
+        300.0,
+        12.0,
+    );
     let mut power = PowerSystemConfig::default();
     power.fuel_cell.initial_power_w = 30.0;
     let mut bus = PowerBus::new(&power).unwrap();
@@ -85,17 +101,37 @@ fn charged_capacitor_keeps_the_plan_empty_one_does_not() {
     let predictor = PhysicsPredictor::new(model);
     let plan = planner.plan(&input, Some(&predictor), &strategy);
     assert_eq!(plan.kind, PlanKind::Avoid, "{:?}", plan.mode);
-    let planned = plan.knots.iter().map(|k| margin(k.position, k.t_s)).fold(f64::INFINITY, f64::min);
+    let planned = plan
+        .knots
+        .iter()
+        .map(|k| margin(k.position, k.t_s))
+        .fold(f64::INFINITY, f64::min);
     let peak_planned = plan.predicted.iter().map(|e| e.mean_w).fold(0.0, f64::max);
-    assert!(peak_planned > 160.0, "the canonical plan must need the capacitor (peak {peak_planned} W)");
+    assert!(
+        peak_planned > 160.0,
+        "the canonical plan must need the capacitor (peak {peak_planned} W)"
+    );
     let (charged, peak_c) = fly(&plan.knots, 1.0);
     let (empty, peak_e) = fly(&plan.knots, 0.0);
     println!(
         "mode {:?}: planned clearance {planned:.2} m, predicted peak {peak_planned:.0} W; flown with capacitor full {charged:.2} m (peak {peak_c:.0} W), empty {empty:.2} m (peak {peak_e:.0} W)",
         plan.mode
     );
-    assert!(peak_c > 160.0, "the charged flight must use the capacitor (peak {peak_c} W)");
-    assert!(charged > empty, "charged {charged} m vs empty {empty} m: the capacitor must buy clearance");
-    assert!(empty < plan.mode.clearance_m, "empty: flown {empty} m should fall short of the mode's {} m", plan.mode.clearance_m);
-    assert!(peak_e <= 160.0 + 1e-6, "without the capacitor the bus cannot exceed P_max");
+    assert!(
+        peak_c > 160.0,
+        "the charged flight must use the capacitor (peak {peak_c} W)"
+    );
+    assert!(
+        charged > empty,
+        "charged {charged} m vs empty {empty} m: the capacitor must buy clearance"
+    );
+    assert!(
+        empty < plan.mode.clearance_m,
+        "empty: flown {empty} m should fall short of the mode's {} m",
+        plan.mode.clearance_m
+    );
+    assert!(
+        peak_e <= 160.0 + 1e-6,
+        "without the capacitor the bus cannot exceed P_max"
+    );
 }

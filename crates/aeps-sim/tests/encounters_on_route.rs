@@ -11,16 +11,33 @@ use std::path::Path;
 fn first_20_seeds_of_shipped_scenarios_have_encounters() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios");
     let mut flyable = 0;
-    let mut names: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().path()).filter(|p| p.extension().is_some_and(|e| e == "toml")).collect();
+    let mut names: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .collect();
     names.sort();
     for path in names {
-        let Ok(sc) = load_scenario(&path) else { continue };
+        let Ok(sc) = load_scenario(&path) else {
+            continue;
+        };
         flyable += 1;
         let mut counts = Vec::new();
         for trial in 0..20 {
-            let spec = MissionSpec { scenario: &sc, case: Case::Normal, trial, ablation: Ablation::None, predictor: None, inject_fault_at_s: None };
+            let spec = MissionSpec {
+                scenario: &sc,
+                case: Case::Normal,
+                trial,
+                ablation: Ablation::None,
+                predictor: None,
+                inject_fault_at_s: None,
+            };
             let r = Mission::run(&spec, &mut NullObserver).unwrap();
-            assert!(r.encounters >= 1, "{} trial {trial}: no encounter ({r:?})", path.display());
+            assert!(
+                r.encounters >= 1,
+                "{} trial {trial}: no encounter ({r:?})",
+                path.display()
+            );
             counts.push(r.encounters);
         }
         println!("{}: encounters per mission {counts:?}", path.display());

@@ -49,7 +49,13 @@ fn fast_caster_matches_rapier_query_pipeline() {
         let released = world
             .obstacles()
             .filter(|o| o.class == ObstacleClass::FallingObject)
-            .filter(|o| world.falling_object_released_at(o.id).ok().flatten().is_some())
+            .filter(|o| {
+                world
+                    .falling_object_released_at(o.id)
+                    .ok()
+                    .flatten()
+                    .is_some()
+            })
             .count();
         assert!(released > 0, "seed {seed}: some falling objects are down");
         let movers: Vec<[f64; 3]> = world
@@ -62,11 +68,19 @@ fn fast_caster_matches_rapier_query_pipeline() {
             // the lidar is), and near a moving obstacle.
             let u = |a| uniform(seed, 7, k, a);
             let origin = match k % 3 {
-                0 => [300.0 * u(0) - 150.0, 300.0 * u(1) - 150.0, 0.2 + 45.0 * u(2)],
+                0 => [
+                    300.0 * u(0) - 150.0,
+                    300.0 * u(1) - 150.0,
+                    0.2 + 45.0 * u(2),
+                ],
                 1 => route.point_at_arc(400.0 * u(0)).0,
                 _ => {
                     let m = movers[(k as usize / 3) % movers.len()];
-                    [m[0] + 6.0 * u(0) - 3.0, m[1] + 6.0 * u(1) - 3.0, m[2] + 2.0 * u(2)]
+                    [
+                        m[0] + 6.0 * u(0) - 3.0,
+                        m[1] + 6.0 * u(1) - 3.0,
+                        m[2] + 2.0 * u(2),
+                    ]
                 }
             };
             let dir = unit(seed, k);
@@ -85,14 +99,21 @@ fn fast_caster_matches_rapier_query_pipeline() {
                     // Two surfaces within 1e-4 m of each other (e.g. two cars parked
                     // nose to tail at a street end) may resolve either way.
                     if a.obstacle != b.obstacle {
-                        assert!(a.obstacle.is_some() && b.obstacle.is_some(), "seed {seed} ray {k}: {a:?} vs {b:?}");
+                        assert!(
+                            a.obstacle.is_some() && b.obstacle.is_some(),
+                            "seed {seed} ray {k}: {a:?} vs {b:?}"
+                        );
                         ties += 1;
                     }
                     hits += 1;
                     match a.obstacle {
                         None => ground_hits += 1,
                         Some(id) => {
-                            if world.obstacles().nth(id as usize).is_some_and(|o| o.class.is_dynamic()) {
+                            if world
+                                .obstacles()
+                                .nth(id as usize)
+                                .is_some_and(|o| o.class.is_dynamic())
+                            {
                                 dynamic_hits += 1;
                             }
                         }
@@ -107,14 +128,21 @@ fn fast_caster_matches_rapier_query_pipeline() {
     );
     assert!(ties * 100 <= hits, "ties are rare: {ties}");
     assert!(total >= 1000);
-    assert!(dynamic_hits >= 100, "enough rays hit moving obstacles: {dynamic_hits}");
-    assert!(hits - ground_hits - dynamic_hits >= 100, "enough rays hit buildings");
+    assert!(
+        dynamic_hits >= 100,
+        "enough rays hit moving obstacles: {dynamic_hits}"
+    );
+    assert!(
+        hits - ground_hits - dynamic_hits >= 100,
+        "enough rays hit buildings"
+    );
 }
 
 #[test]
 fn lidar_scans_match_rapier() {
-    // Whole noise-free lidar scans (exact zero direction components included: level
-    // channel, azimuths 0 and 90 deg; one vertical channel) from points of the route and
+    // Whole noise-free lidar scans (with and without a random start azimuth, so with
+    // exact zero direction components too: level channel, azimuths 0 and 90 deg; one
+    // vertical channel) from points of the route and
     // above a roof, at several yaws: every ray's return or miss equals rapier's.
     let (world, route) = busy_world(5, 20.0);
     let mut lidar = aeps_sim::lidar::Lidar::new(aeps_sim::lidar::LidarConfig {
@@ -137,12 +165,21 @@ fn lidar_scans_match_rapier() {
     origins.push(roof);
     let (mut compared, mut hits) = (0, 0);
     for (k, o) in origins.iter().enumerate() {
+        if k == 3 {
+            lidar = aeps_sim::lidar::Lidar::new(aeps_sim::lidar::LidarConfig {
+                random_start_azimuth: false,
+                ..lidar.config().clone()
+            })
+            .expect("lidar");
+        }
         let yaw = 0.7 * k as f64 - 1.0;
         let (sy, cy) = f64::sin_cos(yaw);
         let pts = lidar.scan(&world, *o, yaw, k as u64, 0).to_vec();
         let mut next = pts.iter().peekable();
         for i in 0..lidar.config().rays_per_scan() as u32 {
             let d = lidar.ray_direction(i).expect("ray");
+            let (ss, cs) = lidar.start_azimuth_rad(k as u64, 0).sin_cos();
+            let d = [cs * d[0] - ss * d[1], ss * d[0] + cs * d[1], d[2]];
             let dw = [cy * d[0] - sy * d[1], sy * d[0] + cy * d[1], d[2]];
             let reference = world.cast_ray_rapier(*o, dw, 60.0);
             let mine = next.next_if(|p| p.ray_index == i);

@@ -8,6 +8,13 @@ use aeps_sim::world::{ObstacleClass, World, WorldConfig};
 
 const SENSOR: [f64; 3] = [0.0, 0.0, 1.5];
 
+/// Sensor-frame direction of ray `i` in scan `scan` (turned by its start azimuth).
+fn dir(lidar: &Lidar, i: u32, scan: u64, seed: u64) -> [f64; 3] {
+    let d = lidar.ray_direction(i).expect("ray");
+    let (s, c) = lidar.start_azimuth_rad(scan, seed).sin_cos();
+    [c * d[0] - s * d[1], s * d[0] + c * d[1], d[2]]
+}
+
 fn empty_world() -> World {
     let route = PatrolRoute::new(vec![[-100.0, 0.0, 10.0], [100.0, 0.0, 10.0]]).expect("route");
     World::generate(&WorldConfig::empty(), &route, 1).expect("world")
@@ -37,7 +44,11 @@ fn analytic(d: [f64; 3], range: f64) -> Option<(f64, bool)> {
 fn check_scan(yaw: f64, box_center: [f64; 3], noise_std: f64) -> Vec<(u32, f64)> {
     let mut world = empty_world();
     // A 2 x 6 x 4 m box: its face towards the sensor is 19 m away.
-    let half = if yaw == 0.0 { [1.0, 3.0, 2.0] } else { [3.0, 1.0, 2.0] };
+    let half = if yaw == 0.0 {
+        [1.0, 3.0, 2.0]
+    } else {
+        [3.0, 1.0, 2.0]
+    };
     world
         .insert_box(ObstacleClass::Building, box_center, half, [0.0; 3])
         .expect("box");
@@ -47,11 +58,16 @@ fn check_scan(yaw: f64, box_center: [f64; 3], noise_std: f64) -> Vec<(u32, f64)>
     };
     let mut lidar = Lidar::new(cfg.clone()).expect("lidar");
     let pts = lidar.scan(&world, SENSOR, yaw, 3, 42).to_vec();
-    let tol = if noise_std > 0.0 { 5.0 * noise_std } else { 1e-9 };
+    let tol = if noise_std > 0.0 {
+        5.0 * noise_std
+    } else {
+        1e-9
+    };
     let mut box_hits = 0;
     for p in &pts {
-        let d = lidar.ray_direction(p.ray_index).expect("ray");
-        let (t, on_box) = analytic(d, cfg.range_m).expect("a return where the analytic model has a hit");
+        let d = dir(&lidar, p.ray_index, 3, 42);
+        let (t, on_box) =
+            analytic(d, cfg.range_m).expect("a return where the analytic model has a hit");
         assert!(
             (p.range_m - t).abs() <= tol,
             "ray {}: range {} vs analytic {t}",
@@ -59,13 +75,13 @@ fn check_scan(yaw: f64, box_center: [f64; 3], noise_std: f64) -> Vec<(u32, f64)>
             p.range_m
         );
         for (q, dk) in p.position_m.iter().zip(d) {
-            assert!((q - dk * p.range_m).abs() < 1e-12);
+            assert!((q - dk * p.range_m).abs() < 1e-9);
         }
         box_hits += usize::from(on_box);
     }
     // Every ray the analytic model says hits something did return.
     let expected = (0..cfg.rays_per_scan() as u32)
-        .filter(|i| analytic(lidar.ray_direction(*i).expect("ray"), cfg.range_m).is_some())
+        .filter(|i| analytic(dir(&lidar, *i, 3, 42), cfg.range_m).is_some())
         .count();
     assert_eq!(pts.len(), expected, "returns vs analytic hits");
     assert!(box_hits >= 20, "the box gives {box_hits} returns");
@@ -118,12 +134,18 @@ fn noise_is_keyed_by_scan_and_ray_only() {
     assert!(!a.is_empty());
     assert_eq!(a, b, "same scan index and seed, same noise");
     assert_ne!(a, c, "another scan index, other noise");
+    assert_ne!(
+        lidar.start_azimuth_rad(7, 9),
+        lidar.start_azimuth_rad(8, 9),
+        "each revolution starts at its own azimuth"
+    );
+    assert!(lidar.start_azimuth_rad(7, 9) < core::f64::consts::TAU / 180.0);
     // Measured noise statistics on the ground returns.
     let n = a.len() as f64;
     let mean_err: f64 = a
         .iter()
         .map(|p| {
-            let d = lidar.ray_direction(p.ray_index).expect("ray");
+            let d = dir(&lidar, p.ray_index, 7, 9);
             p.range_m - (-SENSOR[2] / d[2])
         })
         .sum::<f64>()

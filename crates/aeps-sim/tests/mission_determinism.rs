@@ -7,7 +7,11 @@ use aeps_sim::scenario::{Scenario, parse_scenario};
 use aeps_sim::telemetry::Recorder;
 
 fn scenario() -> Scenario {
-    let src = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios/high.toml")).expect("shipped scenario");
+    let src = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../scenarios/high.toml"
+    ))
+    .expect("shipped scenario");
     let mut sc = parse_scenario(&src, "high.toml").expect("valid");
     // A shorter patrol keeps the test quick; everything else is the shipped scenario.
     sc.file.route.length_m = 150.0;
@@ -17,7 +21,14 @@ fn scenario() -> Scenario {
 fn digest(rec: &Recorder) -> String {
     let mut s = String::new();
     for (t, u, p, n) in &rec.frames {
-        s.push_str(&format!("{:x} {:x} {:x} {:x} {:x} {n};", t.to_bits(), u.position[0].to_bits(), u.position[1].to_bits(), p.load_w.to_bits(), p.capacitor_soc.to_bits()));
+        s.push_str(&format!(
+            "{:x} {:x} {:x} {:x} {:x} {n};",
+            t.to_bits(),
+            u.position[0].to_bits(),
+            u.position[1].to_bits(),
+            p.load_w.to_bits(),
+            p.capacitor_soc.to_bits()
+        ));
     }
     for (t, n) in &rec.scans {
         s.push_str(&format!("{:x}:{n};", t.to_bits()));
@@ -32,11 +43,21 @@ fn digest(rec: &Recorder) -> String {
 fn same_seed_same_bits() {
     let sc = scenario();
     for case in [Case::Normal, Case::Aeps] {
-        let spec = MissionSpec { scenario: &sc, case, trial: 3, ablation: Ablation::None, predictor: None, inject_fault_at_s: None };
+        let spec = MissionSpec {
+            scenario: &sc,
+            case,
+            trial: 3,
+            ablation: Ablation::None,
+            predictor: None,
+            inject_fault_at_s: None,
+        };
         let (mut r1, mut r2) = (Recorder::default(), Recorder::default());
         let a = Mission::run(&spec, &mut r1).expect("runs");
         let b = Mission::run(&spec, &mut r2).expect("runs");
-        assert_eq!(serde_json::to_string(&a).unwrap(), serde_json::to_string(&b).unwrap());
+        assert_eq!(
+            serde_json::to_string(&a).unwrap(),
+            serde_json::to_string(&b).unwrap()
+        );
         assert!(!r1.frames.is_empty());
         assert_eq!(digest(&r1), digest(&r2));
     }
@@ -46,7 +67,14 @@ fn same_seed_same_bits() {
 fn different_seeds_differ_and_cases_share_the_world() {
     let sc = scenario();
     let run = |trial, case| {
-        let spec = MissionSpec { scenario: &sc, case, trial, ablation: Ablation::None, predictor: None, inject_fault_at_s: None };
+        let spec = MissionSpec {
+            scenario: &sc,
+            case,
+            trial,
+            ablation: Ablation::None,
+            predictor: None,
+            inject_fault_at_s: None,
+        };
         let mut rec = Recorder::default();
         let r = Mission::run(&spec, &mut rec).expect("runs");
         (r, rec)
@@ -54,18 +82,32 @@ fn different_seeds_differ_and_cases_share_the_world() {
     let (a, ra) = run(0, Case::Normal);
     let (b, rb) = run(1, Case::Normal);
     assert_ne!(a.seed, b.seed);
-    assert_ne!(ra.static_scene, rb.static_scene, "different seeds must give different worlds");
+    assert_ne!(
+        ra.static_scene, rb.static_scene,
+        "different seeds must give different worlds"
+    );
     let (c, rc) = run(0, Case::Aeps);
     assert_eq!(a.seed, c.seed);
-    assert_eq!(ra.static_scene, rc.static_scene, "both cases of a trial fly the same world");
+    assert_eq!(
+        ra.static_scene, rc.static_scene,
+        "both cases of a trial fly the same world"
+    );
     assert_eq!(a.route_length_m, c.route_length_m);
 }
 
 #[test]
 fn injected_fault_is_a_numerical_fault_outcome() {
     let sc = scenario();
-    let spec = MissionSpec { scenario: &sc, case: Case::Aeps, trial: 0, ablation: Ablation::None, predictor: None, inject_fault_at_s: Some(2.0) };
-    let r = Mission::run(&spec, &mut Recorder::default()).expect("a fault is an outcome, not an error");
+    let spec = MissionSpec {
+        scenario: &sc,
+        case: Case::Aeps,
+        trial: 0,
+        ablation: Ablation::None,
+        predictor: None,
+        inject_fault_at_s: Some(2.0),
+    };
+    let r =
+        Mission::run(&spec, &mut Recorder::default()).expect("a fault is an outcome, not an error");
     assert_eq!(r.outcome, aeps_sim::mission::Outcome::NumericalFault);
     assert!(r.detail.contains("t = 2.00"), "{}", r.detail);
 }
@@ -82,7 +124,11 @@ fn dataset_labels_are_flown_power() {
         diff += (s.simulated_w - s.physics_w).abs();
     }
     // Flown power differs from planned power (wind, controller): the labels are not P~.
-    assert!(diff / samples.len() as f64 > 0.5, "mean |sim - physics| = {}", diff / samples.len() as f64);
+    assert!(
+        diff / samples.len() as f64 > 0.5,
+        "mean |sim - physics| = {}",
+        diff / samples.len() as f64
+    );
     let again = aeps_sim::dataset::generate(&sc, 0..1, 8).unwrap();
     assert_eq!(samples, again);
 }

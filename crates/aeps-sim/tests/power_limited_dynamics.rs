@@ -16,7 +16,11 @@ use aeps_sim::world::{World, WorldConfig};
 fn acceleration_is_what_the_power_buys() {
     // Drag and fuselage lift off (c4 = c5 = 0), still air.
     let airframe = AirframeConfig {
-        power_model: PowerModelConfig::Liu(LiuConfig { c4: 0.0, c5: 0.0, ..LiuConfig::default() }),
+        power_model: PowerModelConfig::Liu(LiuConfig {
+            c4: 0.0,
+            c5: 0.0,
+            ..LiuConfig::default()
+        }),
         ..AirframeConfig::default()
     };
     let mut uav = UavModel::new(airframe);
@@ -25,14 +29,19 @@ fn acceleration_is_what_the_power_buys() {
     power.fuel_cell.initial_power_w = 30.0;
     power.ultracapacitor.initial_soc = 0.0;
     let mut bus = PowerBus::new(&power).unwrap();
-    let mut ems = RuleBasedStrategy::new(RuleBasedConfig { charge_power_w: 0.0, ..RuleBasedConfig::default() });
+    let mut ems = RuleBasedStrategy::new(RuleBasedConfig {
+        charge_power_w: 0.0,
+        ..RuleBasedConfig::default()
+    });
     let mut wcfg = WorldConfig::empty();
     wcfg.vehicle_count = 0;
     wcfg.falling_object_count = 0;
     wcfg.uav_count = 0;
     let route = PatrolRoute::new(vec![[0.0, 0.0, 50.0], [100.0, 0.0, 50.0]]).unwrap();
     let mut world = World::generate(&wcfg, &route, 1).unwrap();
-    let h = world.insert_uav(uav.mass_kg(), airframe.half_extents_m(), [0.0, 0.0, 50.0]).unwrap();
+    let h = world
+        .insert_uav(uav.mass_kg(), airframe.half_extents_m(), [0.0, 0.0, 50.0])
+        .unwrap();
     let dt = 0.01;
     let command = Vec3::new(40.0, 0.0, 0.0); // far beyond the bus
     let mut v_marks = Vec::new();
@@ -45,7 +54,9 @@ fn acceleration_is_what_the_power_buys() {
         assert_eq!(d.binding, BindingLimit::Power);
         let s = bus.step(d.load_w, dt, &mut ems);
         let thrust = uav.thrust_for_delivered(&d, s.to_load_w, v, Vec3::ZERO);
-        world.set_uav_force(h, uav.force_n(thrust, v, Vec3::ZERO).to_array()).unwrap();
+        world
+            .set_uav_force(h, uav.force_n(thrust, v, Vec3::ZERO).to_array())
+            .unwrap();
         world.step(t, dt).unwrap();
         if step == 200 || step == 299 {
             v_marks.push(Vec3::from_array(world.uav_velocity(h).unwrap()));
@@ -55,10 +66,20 @@ fn acceleration_is_what_the_power_buys() {
     let measured = (v_marks[1] - v_marks[0]) / (99.0 * dt);
     let pm = PowerMotion::new(uav.model());
     // The relation evaluated in the state flown (the climb rate enters the induced power).
-    let state = FlightState { velocity: v_marks[1], ..FlightState::default() };
+    let state = FlightState {
+        velocity: v_marks[1],
+        ..FlightState::default()
+    };
     let allowed = pm.max_acceleration(160.0, &state, Vec3::X).unwrap();
     let rel = (measured.norm() - allowed).abs() / allowed;
-    println!("measured {:.6} m/s^2, allowed {:.6} m/s^2, relative error {rel:.2e}", measured.norm(), allowed);
+    println!(
+        "measured {:.6} m/s^2, allowed {:.6} m/s^2, relative error {rel:.2e}",
+        measured.norm(),
+        allowed
+    );
     assert!(rel < 1e-4, "measured {measured:?} vs allowed {allowed}");
-    assert!(measured.z.abs() < 1e-3 * allowed, "altitude held: {measured:?}");
+    assert!(
+        measured.z.abs() < 1e-3 * allowed,
+        "altitude held: {measured:?}"
+    );
 }

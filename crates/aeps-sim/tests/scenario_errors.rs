@@ -6,7 +6,11 @@ use aeps_sim::scenario::parse_scenario;
 use proptest::prelude::*;
 
 fn high() -> String {
-    std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios/high.toml")).unwrap()
+    std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../scenarios/high.toml"
+    ))
+    .unwrap()
 }
 
 fn err(src: &str) -> aeps_sim::scenario::ScenarioError {
@@ -17,7 +21,10 @@ fn err(src: &str) -> aeps_sim::scenario::ScenarioError {
 fn syntax_error_has_line_and_column() {
     let e = err("name = \"x\"\n[power\nmax = 1\n");
     assert_eq!(e.line, 2, "{e}");
-    assert!(e.column > 0 && e.to_string().starts_with("x.toml:2:"), "{e}");
+    assert!(
+        e.column > 0 && e.to_string().starts_with("x.toml:2:"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -48,10 +55,19 @@ fn out_of_range_points_at_the_key() {
 
 #[test]
 fn infeasible_power_system_names_the_shortfall() {
-    let src = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios/paper-literal.toml")).unwrap();
+    let src = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../scenarios/paper-literal.toml"
+    ))
+    .unwrap();
     let e = err(&src);
     assert_eq!(e.field, "power", "{e}");
-    assert!(e.message.contains("16.0 W") && e.message.contains("81.9 W") && e.message.contains("65.9 W"), "{e}");
+    assert!(
+        e.message.contains("16.0 W")
+            && e.message.contains("81.9 W")
+            && e.message.contains("65.9 W"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -86,7 +102,10 @@ fn check_never_panics(src: &str) {
     if let Err(e) = parse_scenario(src, "fuzz.toml") {
         let msg = e.to_string();
         assert!(msg.starts_with("fuzz.toml"), "{msg}");
-        assert!(!msg.is_empty() && msg.lines().count() <= 2, "one clear message: {msg}");
+        assert!(
+            !msg.is_empty() && msg.lines().count() <= 2,
+            "one clear message: {msg}"
+        );
     }
 }
 
@@ -107,11 +126,17 @@ proptest! {
 #[ignore = "long fuzz run: cargo test -p aeps-sim --test scenario_errors -- --ignored"]
 fn hundred_thousand_mutations_never_panic() {
     let src = high();
-    let mut runner = proptest::test_runner::TestRunner::new(ProptestConfig { cases: 100_000, ..ProptestConfig::default() });
+    let mut runner = proptest::test_runner::TestRunner::new(ProptestConfig {
+        cases: 100_000,
+        ..ProptestConfig::default()
+    });
     runner
-        .run(&prop::collection::vec((any::<usize>(), any::<u8>(), any::<u8>()), 1..8), |ops| {
-            check_never_panics(&mutate(&src, &ops));
-            Ok(())
-        })
+        .run(
+            &prop::collection::vec((any::<usize>(), any::<u8>(), any::<u8>()), 1..8),
+            |ops| {
+                check_never_panics(&mutate(&src, &ops));
+                Ok(())
+            },
+        )
         .unwrap();
 }

@@ -55,7 +55,11 @@ fn fall(substeps: u32) {
             g * t * dt
         );
         // f32 velocity: 4 x 200 rounded additions.
-        assert!((s.velocity[2] - v).abs() < 1e-3, "vz {} vs {v}", s.velocity[2]);
+        assert!(
+            (s.velocity[2] - v).abs() < 1e-3,
+            "vz {} vs {v}",
+            s.velocity[2]
+        );
         assert_eq!(s.position[0], x0, "no sideways drift");
         assert_eq!(s.position[1], y0, "no sideways drift");
     }
@@ -87,7 +91,11 @@ fn release_rule_fires_on_distance_only() {
         .id;
     let (point, distance) = world.falling_object_release_rule(id).expect("rule");
     let uav = world
-        .insert_uav(0.9, [0.25, 0.25, 0.1], [point[0] - distance - 1.0, point[1], point[2]])
+        .insert_uav(
+            0.9,
+            [0.25, 0.25, 0.1],
+            [point[0] - distance - 1.0, point[1], point[2]],
+        )
         .expect("uav");
     world.step(0.0, 0.01).expect("step");
     assert_eq!(world.falling_object_released_at(id).expect("id"), None);
@@ -95,7 +103,10 @@ fn release_rule_fires_on_distance_only() {
         .set_uav_position(uav, [point[0] - distance + 0.01, point[1], point[2]])
         .expect("move");
     world.step(0.01, 0.01).expect("step");
-    assert_eq!(world.falling_object_released_at(id).expect("id"), Some(0.01));
+    assert_eq!(
+        world.falling_object_released_at(id).expect("id"),
+        Some(0.01)
+    );
     assert!(
         world
             .events()
