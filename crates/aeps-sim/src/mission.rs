@@ -348,7 +348,7 @@ impl Mission {
                     step / lidar_every,
                     lidar_seed,
                 );
-                tracker.update(t, lidar.points_world())?;
+                tracker.update_seen_from(t, p.to_array(), lidar.points_world())?;
                 encounters.observe(&world, p.to_array(), sc.lidar.range_m);
                 tracks.clear();
                 for tr in tracker.tracks() {

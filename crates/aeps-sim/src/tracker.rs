@@ -594,6 +594,9 @@ impl Tracker {
         };
         for &(i, c) in &self.point_cell {
             let cl = &mut self.clusters[self.cell_cluster[c as usize] as usize];
+            if cl.is_static {
+                continue;
+            }
             let (dx, dy) = (points[i as usize][0] - s[0], points[i as usize][1] - s[1]);
             let depth = dx * cl.los[0] + dy * cl.los[1];
             let across = dy * cl.los[0] - dx * cl.los[1];

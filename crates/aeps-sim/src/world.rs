@@ -880,9 +880,6 @@ impl World {
         // step is a collision anyway (clearance 0). Rapier would otherwise sweep every
         // fast dynamic body each step (a third of the step's cost here).
         physics.integration_parameters.max_ccd_substeps = 0;
-        // Broad-phase leaves fattened in proportion to the shape: a car or UAV moving a
-        // few centimetres per step then leaves the tree untouched for several steps.
-        physics.broad_phase.adaptive_change_detection_margin = true;
         physics.insert_collider(
             ColliderBuilder::new(SharedShape::halfspace(Vector::Z)).user_data(TAG_GROUND),
             None,
