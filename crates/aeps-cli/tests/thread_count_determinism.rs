@@ -72,12 +72,16 @@ fn one_and_two_threads_give_the_same_bytes() {
 
 #[test]
 fn summary_snapshot() {
-    let sc = scenario();
+    // `aeps-cli run scenarios/high.toml --trials 10` (physics predictor, no MCAP) for
+    // the scenario's fixed master seed.
+    let sc = load_scenario(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/high.toml")).expect("scenario");
     let out = std::env::temp_dir().join(format!("aeps-snap-{}", std::process::id()));
-    let s = run(&sc, &opts(out.clone(), 2, false)).expect("run");
+    let mut o = opts(out.clone(), 2, false);
+    o.trials = 10;
+    let s = run(&sc, &o).expect("run");
     assert!(!s.partial);
     let text = std::fs::read_to_string(out.join("summary.json")).unwrap();
-    insta::assert_snapshot!("summary_high_3_trials", text);
+    insta::assert_snapshot!("summary_high_10_trials", text);
     let _ = std::fs::remove_dir_all(&out);
 }
 
