@@ -74,7 +74,9 @@ fn one_and_two_threads_give_the_same_bytes() {
 fn summary_snapshot() {
     // `aeps-cli run scenarios/high.toml --trials 10` (physics predictor, no MCAP) for
     // the scenario's fixed master seed.
-    let sc = load_scenario(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/high.toml")).expect("scenario");
+    let sc =
+        load_scenario(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/high.toml"))
+            .expect("scenario");
     let out = std::env::temp_dir().join(format!("aeps-snap-{}", std::process::id()));
     let mut o = opts(out.clone(), 2, false);
     o.trials = 10;
