@@ -295,7 +295,7 @@ pub fn sample_trajectory(knots: &[Knot], t_s: f64) -> Option<Knot> {
     if t_s >= last.t_s {
         return Some(Knot {
             t_s,
-            position: last.position + last.velocity * 0.0,
+            position: last.position,
             velocity: last.velocity,
             acceleration: Vec3::ZERO,
         });
