@@ -49,9 +49,16 @@ enum PredictorArg {
 #[derive(Subcommand)]
 enum Command {
     /// Fly paired normal vs AEPS missions and print the comparison.
+    #[command(group(clap::ArgGroup::new("fresh").multiple(true).args(["trials", "seed", "out", "case", "predictor", "model", "ablation", "no_mcap", "shard", "force"]).conflicts_with("resume")))]
     Run {
         /// Scenario file (TOML).
-        scenario: PathBuf,
+        #[arg(required_unless_present = "resume", conflicts_with = "resume")]
+        scenario: Option<PathBuf>,
+        /// Finish an interrupted or killed run in DIR: fly only its missing missions,
+        /// with the settings stored in DIR/run.json (only --threads and --json may be
+        /// given); the folder then equals an uninterrupted run's, byte for byte.
+        #[arg(long, value_name = "DIR")]
+        resume: Option<PathBuf>,
         /// Number of paired trials.
         #[arg(long, default_value_t = 10)]
         trials: u64,
@@ -160,6 +167,64 @@ fn parse_shard(s: &str) -> Result<(u64, u64), String> {
     Ok((k, n))
 }
 
+fn thread_count(threads: Option<usize>) -> usize {
+    threads
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+        .clamp(1, 1024)
+}
+
+/// SIGINT / SIGTERM: finish the missions in flight, start no new ones, leave a partial
+/// summary and exit with 3. A second signal exits at once (finished missions are safe
+/// on disk; `run --resume` removes the half-written logs of the abandoned ones).
+fn install_interrupt_handler() {
+    let _ = ctrlc::set_handler(|| {
+        if aeps_cli::run::INTERRUPTED.swap(true, std::sync::atomic::Ordering::SeqCst) {
+            eprintln!("interrupted again: abandoning the missions in flight");
+            std::process::exit(3);
+        }
+        eprintln!(
+            "interrupted: finishing the missions in flight (interrupt again to abandon them); the summary will say it is partial"
+        );
+    });
+}
+
+/// Print a run's outcome and choose the exit code.
+fn finish_run(
+    result: anyhow::Result<aeps_cli::run::Summary>,
+    opts: &RunOptions,
+    json: bool,
+) -> ExitCode {
+    match result {
+        Ok(summary) if summary.partial => {
+            print!("{}", table(&summary));
+            eprintln!(
+                "interrupted: {} of {} missions finished; partial results in {}; finish them with `aeps-cli run --resume {}`",
+                summary.missions_done,
+                summary.missions_planned,
+                opts.out.display(),
+                opts.out.display()
+            );
+            ExitCode::from(3)
+        }
+        Ok(summary) => {
+            if json {
+                println!(
+                    "{}",
+                    serde_json::to_string_pretty(&summary).unwrap_or_default()
+                );
+            } else {
+                print!("{}", table(&summary));
+                println!("\noutputs in {}", opts.out.display());
+            }
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(2)
+        }
+    }
+}
+
 /// Most trials one run may ask for.
 const MAX_TRIALS: u64 = 1_000_000;
 
@@ -253,7 +318,31 @@ fn main() -> ExitCode {
             }
         }
         Command::Run {
-            scenario,
+            resume: Some(dir),
+            threads,
+            json,
+            ..
+        } => {
+            install_interrupt_handler();
+            let threads = thread_count(threads);
+            let state =
+                match aeps_cli::run::load_resume(&dir, threads, std::io::stderr().is_terminal()) {
+                    Ok(s) => s,
+                    Err(e) => {
+                        eprintln!("error: {e:#}");
+                        return ExitCode::from(2);
+                    }
+                };
+            eprintln!(
+                "resuming {}: {} missions already finished, {} temporary files of the interrupted run removed",
+                dir.display(),
+                state.done.len(),
+                state.removed_partials.len()
+            );
+            finish_run(aeps_cli::run::resume(&state), &state.options, json)
+        }
+        Command::Run {
+            scenario: Some(scenario),
             trials,
             seed,
             threads,
@@ -266,6 +355,7 @@ fn main() -> ExitCode {
             shard,
             force,
             json,
+            resume: None,
         } => {
             let mut sc = match load_scenario(&scenario) {
                 Ok(s) => s,
@@ -290,9 +380,7 @@ fn main() -> ExitCode {
                 f.master_seed = s;
                 sc.file = f;
             }
-            let threads = threads
-                .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
-                .clamp(1, 1024);
+            let threads = thread_count(threads);
             let opts = RunOptions {
                 scenario_path: scenario.clone(),
                 trials,
@@ -335,42 +423,12 @@ fn main() -> ExitCode {
                 );
                 return ExitCode::from(2);
             }
-            // SIGINT / SIGTERM: finish the missions in flight, start no new ones, leave a
-            // partial summary and exit with 3.
-            let _ = ctrlc::set_handler(|| {
-                aeps_cli::run::INTERRUPTED.store(true, std::sync::atomic::Ordering::SeqCst);
-                eprintln!(
-                    "interrupted: finishing the missions in flight; the summary will say it is partial"
-                );
-            });
-            match run(&sc, &opts) {
-                Ok(summary) if summary.partial => {
-                    print!("{}", table(&summary));
-                    eprintln!(
-                        "interrupted: {} of {} missions finished; partial results in {}",
-                        summary.missions_done,
-                        summary.missions_planned,
-                        opts.out.display()
-                    );
-                    ExitCode::from(3)
-                }
-                Ok(summary) => {
-                    if json {
-                        println!(
-                            "{}",
-                            serde_json::to_string_pretty(&summary).unwrap_or_default()
-                        );
-                    } else {
-                        print!("{}", table(&summary));
-                        println!("\noutputs in {}", opts.out.display());
-                    }
-                    ExitCode::SUCCESS
-                }
-                Err(e) => {
-                    eprintln!("error: {e:#}");
-                    ExitCode::from(2)
-                }
-            }
+            install_interrupt_handler();
+            finish_run(run(&sc, &opts), &opts, json)
+        }
+        Command::Run { scenario: None, .. } => {
+            eprintln!("error: `run` needs a SCENARIO file or --resume DIR");
+            ExitCode::from(2)
         }
         Command::Report { run_dir, missions } => {
             match aeps_cli::report::report(&aeps_cli::report::ReportOptions { run_dir, missions }) {

@@ -5,10 +5,11 @@ use crate::mcap_log::{McapLogOptions, McapLogger};
 use crate::stats::{Estimate, Rate, RelativeChange, estimate, paired_relative_change, wilson};
 use aeps_sim::mission::{Ablation, Mission, MissionResult, MissionSpec, Outcome};
 use aeps_sim::planner::Case;
-use aeps_sim::scenario::Scenario;
+use aeps_sim::scenario::{Scenario, ScenarioFile};
 use aeps_sim::telemetry::NullObserver;
 use anyhow::{Context, Result, bail};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
+use sha2::Digest;
 use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -18,6 +19,74 @@ pub static INTERRUPTED: std::sync::atomic::AtomicBool = std::sync::atomic::Atomi
 
 /// Version of the summary.json layout.
 pub const SUMMARY_SCHEMA_VERSION: u32 = 1;
+
+/// Version of the `config` object in run.json that `run --resume` reads.
+pub const RUN_CONFIG_VERSION: u32 = 1;
+
+/// Everything that decides a run's results, written into run.json before the first
+/// mission starts, so that `aeps-cli run --resume DIR` can finish the run exactly as
+/// it began (threads and the progress bar may differ: they do not change a bit).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunConfig {
+    /// Layout version ([`RUN_CONFIG_VERSION`]).
+    pub config_version: u32,
+    /// Scenario file as given.
+    pub scenario_path: PathBuf,
+    /// The scenario as validated when the run started, master seed override applied
+    /// (resume flies this, not the file, which may have changed since).
+    pub scenario: ScenarioFile,
+    /// Trials (pairs).
+    pub trials: u64,
+    /// Master seed override.
+    pub seed: Option<u64>,
+    /// Cases flown.
+    pub cases: Vec<Case>,
+    /// AEPS ablation.
+    pub ablation: Ablation,
+    /// MCAP logs written.
+    pub mcap: bool,
+    /// Shard `(k, n)`.
+    pub shard: (u64, u64),
+    /// Learned predictor file, if any.
+    pub model: Option<PathBuf>,
+    /// SHA-256 of the model file when the run started.
+    pub model_sha256: Option<String>,
+}
+
+/// Hex SHA-256 of bytes.
+#[must_use]
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    sha2::Sha256::digest(bytes)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
+}
+
+impl RunConfig {
+    /// The configuration of `opts` flying `sc`.
+    pub fn new(sc: &Scenario, opts: &RunOptions) -> Result<Self> {
+        let model_sha256 = match &opts.model {
+            Some(p) => Some(sha256_hex(
+                &std::fs::read(p).with_context(|| format!("cannot read {}", p.display()))?,
+            )),
+            None => None,
+        };
+        Ok(Self {
+            config_version: RUN_CONFIG_VERSION,
+            scenario_path: opts.scenario_path.clone(),
+            scenario: sc.file.clone(),
+            trials: opts.trials,
+            seed: opts.seed,
+            cases: opts.cases.clone(),
+            ablation: opts.ablation,
+            mcap: opts.mcap,
+            shard: opts.shard,
+            model: opts.model.clone(),
+            model_sha256,
+        })
+    }
+}
 
 /// Validated options of a run.
 #[derive(Clone, Debug)]
@@ -402,18 +471,196 @@ fn fly(sc: &Scenario, opts: &RunOptions, trial: u64, case: Case) -> Result<Missi
 }
 
 /// Run the missions and write the outputs. Returns the final summary.
+///
+/// run.json (with the [`RunConfig`]), an empty summary.json and trials.csv are written
+/// before the first mission starts; summary.json and trials.csv are rewritten
+/// atomically after every finished mission, so a killed run leaves a folder that
+/// [`resume`] completes.
 pub fn run(sc: &Scenario, opts: &RunOptions) -> Result<Summary> {
     prepare_out(&opts.out, opts.force)?;
+    let config = RunConfig::new(sc, opts)?;
+    execute(sc, opts, &config, BTreeMap::new())
+}
+
+/// A run folder read back for `run --resume`.
+#[derive(Clone, Debug)]
+pub struct ResumeState {
+    /// The scenario as the run began it.
+    pub scenario: Scenario,
+    /// The run's options (`threads` and `progress` as given to [`load_resume`]).
+    pub options: RunOptions,
+    /// The configuration stored in run.json.
+    pub config: RunConfig,
+    /// Missions already finished (rows of trials.csv whose MCAP, if any, is complete).
+    pub done: BTreeMap<(u64, Case), MissionResult>,
+    /// Leftover temporary files removed (half-written MCAPs and outputs).
+    pub removed_partials: Vec<PathBuf>,
+}
+
+/// Read a run folder written by [`run`] (possibly interrupted or killed) and work out
+/// what is left: its configuration from run.json, the finished missions from
+/// trials.csv. Removes the temporary files a killed run leaves behind.
+pub fn load_resume(dir: &Path, threads: usize, progress: bool) -> Result<ResumeState> {
+    let run_json = dir.join("run.json");
+    let text = std::fs::read_to_string(&run_json).with_context(|| {
+        format!(
+            "cannot read {}: is {} the output folder of `aeps-cli run`? (a run killed before it wrote anything has nothing to resume: start it again with --force)",
+            run_json.display(),
+            dir.display()
+        )
+    })?;
+    let value: serde_json::Value =
+        serde_json::from_str(&text).with_context(|| format!("{}: not JSON", run_json.display()))?;
+    let Some(cfg) = value.get("config") else {
+        bail!(
+            "{}: has no `config` (written by `aeps-cli merge` or an older aeps-cli): nothing to resume",
+            run_json.display()
+        );
+    };
+    let config: RunConfig = serde_path_to_error::deserialize(cfg).map_err(|e| {
+        anyhow::anyhow!(
+            "{}: config.{}: {} (written by another aeps-cli version?)",
+            run_json.display(),
+            e.path(),
+            e.inner()
+        )
+    })?;
+    if config.config_version != RUN_CONFIG_VERSION {
+        bail!(
+            "{}: config_version {} but this aeps-cli resumes version {RUN_CONFIG_VERSION}: finish it with the aeps-cli that started it",
+            run_json.display(),
+            config.config_version
+        );
+    }
+    let scenario = aeps_sim::scenario::validate(config.scenario.clone()).map_err(|(f, m)| {
+        anyhow::anyhow!(
+            "{}: config.scenario.{f}: {m} (the stored scenario no longer validates)",
+            run_json.display()
+        )
+    })?;
+    if let (Some(model), Some(want)) = (&config.model, &config.model_sha256) {
+        let bytes = std::fs::read(model).with_context(|| {
+            format!(
+                "the run used the predictor model {}, which cannot be read now: restore it to resume",
+                model.display()
+            )
+        })?;
+        let got = sha256_hex(&bytes);
+        if &got != want {
+            bail!(
+                "the predictor model {} changed since the run started (sha256 {want} then, {got} now): restore it to resume, or start a new run",
+                model.display()
+            );
+        }
+    }
+    let options = RunOptions {
+        scenario_path: config.scenario_path.clone(),
+        trials: config.trials,
+        seed: config.seed,
+        threads,
+        out: dir.to_path_buf(),
+        cases: config.cases.clone(),
+        ablation: config.ablation,
+        mcap: config.mcap,
+        shard: config.shard,
+        force: false,
+        progress,
+        model: config.model.clone(),
+    };
+    // Temporary files of a killed run: outputs being written, MCAPs of missions in flight.
+    let mut removed_partials = Vec::new();
+    for folder in [dir.to_path_buf(), dir.join("mcap")] {
+        let Ok(entries) = std::fs::read_dir(&folder) else {
+            continue;
+        };
+        for e in entries.flatten() {
+            let name = e.file_name().to_string_lossy().into_owned();
+            if name.starts_with('.') && (name.ends_with(".tmp") || name.ends_with(".partial")) {
+                std::fs::remove_file(e.path())
+                    .with_context(|| format!("cannot remove {}", e.path().display()))?;
+                removed_partials.push(e.path());
+            }
+        }
+    }
+    let planned: std::collections::BTreeSet<(u64, Case)> = jobs_of(&options).into_iter().collect();
+    let mut done = BTreeMap::new();
+    let csv_path = dir.join("trials.csv");
+    if csv_path.exists() {
+        let csv_name = csv_path.display().to_string();
+        let csv_text = std::fs::read_to_string(&csv_path)
+            .with_context(|| format!("cannot read {csv_name}"))?;
+        for row in crate::merge::parse_trials_csv(&csv_text, &csv_name)? {
+            let r = row.result;
+            let key = (r.trial, r.case);
+            if !planned.contains(&key) {
+                bail!(
+                    "{csv_name}: trial {} ({}) is not a mission of this run (edited by hand?)",
+                    r.trial,
+                    r.case.name()
+                );
+            }
+            if r.seed != aeps_sim::mission::trial_seed(scenario.master_seed, r.trial) {
+                bail!(
+                    "{csv_name}: trial {} ({}) has seed {}, not this run's (edited by hand?)",
+                    r.trial,
+                    r.case.name(),
+                    r.seed
+                );
+            }
+            // A finished row always has its complete MCAP (the log is renamed into
+            // place before the row is written); fly it again if it went missing.
+            if options.mcap && !dir.join(mcap_name(r.trial, r.case)).is_file() {
+                continue;
+            }
+            done.insert(key, r);
+        }
+    }
+    Ok(ResumeState {
+        scenario,
+        options,
+        config,
+        done,
+        removed_partials,
+    })
+}
+
+/// Complete the missing missions of a run folder ([`load_resume`]); the folder then
+/// equals an uninterrupted run's, byte for byte (run.json aside).
+pub fn resume(state: &ResumeState) -> Result<Summary> {
+    execute(
+        &state.scenario,
+        &state.options,
+        &state.config,
+        state.done.clone(),
+    )
+}
+
+/// The `(trial, case)` missions of a run's shard, in order.
+fn jobs_of(opts: &RunOptions) -> Vec<(u64, Case)> {
+    let (k, n) = opts.shard;
+    (0..opts.trials)
+        .filter(|t| t % n == k - 1)
+        .flat_map(|t| opts.cases.iter().map(move |c| (t, *c)))
+        .collect()
+}
+
+fn execute(
+    sc: &Scenario,
+    opts: &RunOptions,
+    config: &RunConfig,
+    mut results: BTreeMap<(u64, Case), MissionResult>,
+) -> Result<Summary> {
     if opts.mcap {
         std::fs::create_dir_all(opts.out.join("mcap"))
             .with_context(|| format!("cannot create {}/mcap", opts.out.display()))?;
     }
-    let (k, n) = opts.shard;
-    let jobs: Vec<(u64, Case)> = (0..opts.trials)
-        .filter(|t| t % n == k - 1)
-        .flat_map(|t| opts.cases.iter().map(move |c| (t, *c)))
+    let all_jobs = jobs_of(opts);
+    let planned = all_jobs.len();
+    let resumed_with = results.len();
+    let jobs: Vec<(u64, Case)> = all_jobs
+        .into_iter()
+        .filter(|j| !results.contains_key(j))
         .collect();
-    let planned = jobs.len();
     let predictor_name = match (&opts.model, opts.ablation) {
         (_, Ablation::Oracle) => "oracle".to_string(),
         (_, Ablation::PhysicsPredictor) | (None, _) => "physics".to_string(),
@@ -430,6 +677,26 @@ pub fn run(sc: &Scenario, opts: &RunOptions) -> Result<Summary> {
         aeps_nn::load_predictor(p)
             .with_context(|| format!("loading the predictor model {}", p.display()))?;
     }
+    let started = std::time::Instant::now();
+    let run_json = |state: &str, missions: usize| {
+        let wall = started.elapsed().as_secs_f64();
+        serde_json::json!({
+            "version": env!("CARGO_PKG_VERSION"),
+            "state": state,
+            "wall_time_s": wall,
+            "threads": opts.threads,
+            "host": std::env::var("HOSTNAME").unwrap_or_default(),
+            "missions": missions,
+            "resumed_with": resumed_with,
+            "missions_per_s": (missions - resumed_with.min(missions)) as f64 / wall.max(1e-9),
+            "config": config,
+        })
+    };
+    write_atomic(
+        &opts.out.join("run.json"),
+        serde_json::to_string_pretty(&run_json("running", results.len()))?.as_bytes(),
+    )?;
+    write_outputs(sc, opts, &results, planned, predictor)?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(opts.threads)
         .build()
@@ -446,9 +713,8 @@ pub fn run(sc: &Scenario, opts: &RunOptions) -> Result<Summary> {
     } else {
         indicatif::ProgressBar::hidden()
     };
+    bar.set_position(resumed_with as u64);
     let (tx, rx) = std::sync::mpsc::channel::<(u64, Case, Result<MissionResult>)>();
-    let started = std::time::Instant::now();
-    let mut results: BTreeMap<(u64, Case), MissionResult> = BTreeMap::new();
     let mut first_error: Option<anyhow::Error> = None;
     pool.in_place_scope(|s| {
         for (trial, case) in jobs.iter().copied() {
@@ -483,19 +749,16 @@ pub fn run(sc: &Scenario, opts: &RunOptions) -> Result<Summary> {
         }
     });
     bar.finish_and_clear();
-    let run_json = serde_json::json!({
-        "version": env!("CARGO_PKG_VERSION"),
-        "wall_time_s": started.elapsed().as_secs_f64(),
-        "threads": opts.threads,
-        "host": std::env::var("HOSTNAME").unwrap_or_default(),
-        "missions": results.len(),
-        "missions_per_s": results.len() as f64 / started.elapsed().as_secs_f64().max(1e-9),
-    });
+    write_outputs(sc, opts, &results, planned, predictor)?;
+    let state = if results.len() < planned {
+        "partial"
+    } else {
+        "complete"
+    };
     write_atomic(
         &opts.out.join("run.json"),
-        serde_json::to_string_pretty(&run_json)?.as_bytes(),
+        serde_json::to_string_pretty(&run_json(state, results.len()))?.as_bytes(),
     )?;
-    write_outputs(sc, opts, &results, planned, predictor)?;
     if let Some(e) = first_error {
         return Err(e);
     }
