@@ -9,4 +9,5 @@ pub mod report;
 pub mod run;
 pub mod schema;
 pub mod stats;
+pub mod sweep;
 pub mod train;

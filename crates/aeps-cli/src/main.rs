@@ -145,6 +145,59 @@ enum Command {
         #[arg(long)]
         force: bool,
     },
+    /// Sweep a parameter grid: one scenario variant per combination of --set values
+    /// (all with the scenario's master seed, so variants are paired), run locally, or
+    /// written as a Slurm job array with --emit slurm; prints one row per variant.
+    #[command(group(clap::ArgGroup::new("grid").multiple(true).args(["scenario", "set", "trials", "out", "predictor", "model", "ablation", "no_mcap", "shards", "emit", "force"]).conflicts_with("collect")))]
+    Sweep {
+        /// Base scenario file (TOML).
+        #[arg(required_unless_present = "collect")]
+        scenario: Option<PathBuf>,
+        /// FIELD=V1,V2,...: a field as the scenario file names it (dotted, e.g.
+        /// world.vehicle_count=10,20) and its values (TOML: 10, 2.5, true, "text",
+        /// [2.0, 0.0, 0.0]). Repeat for a grid (cartesian product, first --set slowest).
+        #[arg(
+            long = "set",
+            value_name = "FIELD=V1,V2,...",
+            required_unless_present = "collect"
+        )]
+        set: Vec<String>,
+        /// Paired trials per variant.
+        #[arg(long, default_value_t = 10)]
+        trials: u64,
+        /// Sweep folder (default runs/sweep-<scenario name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Predictor of the AEPS case.
+        #[arg(long, value_enum, default_value_t = PredictorArg::Bnn)]
+        predictor: PredictorArg,
+        /// Model file for --predictor bnn|gnn (default: the shipped models/bnn.json or models/gnn.json).
+        #[arg(long)]
+        model: Option<PathBuf>,
+        /// AEPS ablation.
+        #[arg(long, value_enum, default_value_t = AblationArg::None)]
+        ablation: AblationArg,
+        /// Do not write MCAP logs.
+        #[arg(long)]
+        no_mcap: bool,
+        /// Worker threads of each run (default: all cores; with --emit: CPUs per array task, default 1).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Shards per variant: with --emit, one array task per variant and shard (a local
+        /// sweep runs each variant whole, which is what its merged shards equal).
+        #[arg(long, default_value_t = 1)]
+        shards: u64,
+        /// Write the variants and a job script for this scheduler instead of running.
+        #[arg(long, value_enum)]
+        emit: Option<aeps_cli::sweep::Emit>,
+        /// Write into a non-empty sweep folder.
+        #[arg(long)]
+        force: bool,
+        /// Write DIR/sweep.csv and print the table of a sweep whose variants have run
+        /// (locally, or merged after --emit): what the merge job runs last.
+        #[arg(long, value_name = "DIR")]
+        collect: Option<PathBuf>,
+    },
     /// Print a JSON Schema (draft 2020-12) of the scenario format, for editor completion.
     Schema,
 }
@@ -468,6 +521,130 @@ fn main() -> ExitCode {
                         m.mcap_copied
                     );
                     ExitCode::SUCCESS
+                }
+                Err(e) => {
+                    eprintln!("error: {e:#}");
+                    ExitCode::from(2)
+                }
+            }
+        }
+        Command::Sweep {
+            scenario,
+            set,
+            trials,
+            out,
+            predictor,
+            model,
+            ablation,
+            no_mcap,
+            threads,
+            shards,
+            emit,
+            force,
+            collect,
+        } => {
+            if let Some(dir) = collect {
+                return match aeps_cli::sweep::collect(&dir) {
+                    Ok(t) => {
+                        print!("{}", t.text);
+                        ExitCode::SUCCESS
+                    }
+                    Err(e) => {
+                        eprintln!("error: {e:#}");
+                        ExitCode::from(2)
+                    }
+                };
+            }
+            let Some(scenario) = scenario else {
+                eprintln!("error: sweep needs a SCENARIO (or --collect DIR)");
+                return ExitCode::from(2);
+            };
+            let opts = aeps_cli::sweep::SweepOptions {
+                scenario,
+                sets: set,
+                trials,
+                out,
+                threads: match emit {
+                    Some(_) => threads.unwrap_or(1).clamp(1, 1024),
+                    None => thread_count(threads),
+                },
+                ablation: match ablation {
+                    AblationArg::None => Ablation::None,
+                    AblationArg::NoPrecharge => Ablation::NoPrecharge,
+                    AblationArg::Oracle => Ablation::Oracle,
+                    AblationArg::PhysicsPredictor => Ablation::PhysicsPredictor,
+                    AblationArg::NoReserve => Ablation::NoReserve,
+                },
+                mcap: !no_mcap,
+                model: match predictor {
+                    PredictorArg::Physics => None,
+                    PredictorArg::Bnn => {
+                        Some(model.unwrap_or_else(|| PathBuf::from("models/bnn.json")))
+                    }
+                    PredictorArg::Gnn => {
+                        Some(model.unwrap_or_else(|| PathBuf::from("models/gnn.json")))
+                    }
+                },
+                force,
+                progress: std::io::stderr().is_terminal(),
+            };
+            if emit.is_none() && shards != 1 {
+                eprintln!(
+                    "note: --shards {shards} applies to --emit; a local sweep runs each variant whole"
+                );
+            }
+            let prepared = match aeps_cli::sweep::prepare(&opts) {
+                Ok(p) => p,
+                Err(e) => {
+                    eprintln!("error: {e:#}");
+                    return ExitCode::from(2);
+                }
+            };
+            if let Some(aeps_cli::sweep::Emit::Slurm) = emit {
+                let slurm = std::env::current_exe()
+                    .and_then(|cli| Ok((cli, std::env::current_dir()?)))
+                    .map(|(cli, workdir)| aeps_cli::sweep::SlurmOptions {
+                        cli,
+                        workdir,
+                        shards,
+                        threads: opts.threads,
+                    });
+                let result = slurm
+                    .map_err(anyhow::Error::from)
+                    .and_then(|s| aeps_cli::sweep::emit_slurm(&prepared, &s));
+                return match result {
+                    Ok(script) => {
+                        print!("{script}");
+                        let path = prepared.dir.join("slurm").join("aeps-sweep.sbatch");
+                        eprintln!(
+                            "wrote {} variants and {}; submit with: bash {} submit",
+                            prepared.manifest.variants.len(),
+                            path.display(),
+                            path.display()
+                        );
+                        ExitCode::SUCCESS
+                    }
+                    Err(e) => {
+                        eprintln!("error: {e:#}");
+                        ExitCode::from(2)
+                    }
+                };
+            }
+            install_interrupt_handler();
+            match aeps_cli::sweep::run_local(&prepared, &opts) {
+                Ok(aeps_cli::sweep::LocalOutcome::Done(t)) => {
+                    print!("{}", t.text);
+                    println!("\noutputs in {}", prepared.dir.display());
+                    ExitCode::SUCCESS
+                }
+                Ok(aeps_cli::sweep::LocalOutcome::Interrupted { label, summary }) => {
+                    eprintln!(
+                        "interrupted: variant {label} is partial ({} of {} missions), later variants did not start; its folder: {}",
+                        summary.missions_done,
+                        summary.missions_planned,
+                        prepared.dir.join(&label).display()
+                    );
+                    ExitCode::from(3)
                 }
                 Err(e) => {
                     eprintln!("error: {e:#}");
