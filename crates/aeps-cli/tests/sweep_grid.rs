@@ -170,6 +170,7 @@ fn prepare_writes_each_variant_and_the_manifest() {
     let mut o = opts(&out, &["world.vehicle_count=2,6"]);
     o.force = true;
     prepare(&o).unwrap();
+    let _ = std::fs::remove_dir_all(&out);
 }
 
 #[test]

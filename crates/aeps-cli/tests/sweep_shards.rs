@@ -140,6 +140,9 @@ fn local_sweep_equals_the_merged_shards_of_each_variant() {
     assert_eq!(t.summaries.len(), 2);
     assert!(files(&a).keys().any(|k| k.ends_with(".mcap")));
     assert_same(&a, &b);
+    for d in [a, b] {
+        let _ = std::fs::remove_dir_all(d);
+    }
 }
 
 #[test]
@@ -198,4 +201,7 @@ fn the_emitted_script_run_task_by_task_equals_the_local_sweep() {
         .unwrap();
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("not within 0..3"));
+    for d in [a, b] {
+        let _ = std::fs::remove_dir_all(d);
+    }
 }
