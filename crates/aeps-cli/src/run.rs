@@ -319,7 +319,7 @@ pub fn summarize(
 }
 
 /// Columns of trials.csv.
-pub const CSV_COLUMNS: [&str; 42] = [
+pub const CSV_COLUMNS: [&str; 44] = [
     "trial",
     "seed",
     "case",
@@ -357,6 +357,8 @@ pub const CSV_COLUMNS: [&str; 42] = [
     "tilt_bound_steps",
     "smoother_solved",
     "smoother_failed",
+    "safe_stops",
+    "infeasible_plans",
     "predictor_mae_w",
     "detail",
     "mcap",

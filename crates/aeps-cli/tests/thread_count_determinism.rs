@@ -57,7 +57,8 @@ fn files(dir: &Path) -> Vec<(String, Vec<u8>)> {
 #[test]
 fn one_and_two_threads_give_the_same_bytes() {
     let sc = scenario();
-    let base = std::env::temp_dir().join(format!("aeps-threads-{}", std::process::id()));
+    let base = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("aeps-threads-{}", std::process::id()));
     let (a, b) = (base.join("t1"), base.join("t2"));
     run(&sc, &opts(a.clone(), 1, true)).expect("run on 1 thread");
     run(&sc, &opts(b.clone(), 2, true)).expect("run on 2 threads");
@@ -77,7 +78,8 @@ fn summary_snapshot() {
     let sc =
         load_scenario(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/high.toml"))
             .expect("scenario");
-    let out = std::env::temp_dir().join(format!("aeps-snap-{}", std::process::id()));
+    let out = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("aeps-snap-{}", std::process::id()));
     let mut o = opts(out.clone(), 2, false);
     o.trials = 10;
     let s = run(&sc, &o).expect("run");
@@ -90,7 +92,8 @@ fn summary_snapshot() {
 #[test]
 fn refuses_non_empty_output_without_force() {
     let sc = scenario();
-    let out = std::env::temp_dir().join(format!("aeps-nonempty-{}", std::process::id()));
+    let out = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("aeps-nonempty-{}", std::process::id()));
     std::fs::create_dir_all(&out).unwrap();
     std::fs::write(out.join("keep.txt"), "x").unwrap();
     let mut o = opts(out.clone(), 1, false);

@@ -10,7 +10,8 @@ use aeps_nn::{BnnPredictor, GnnPredictor, NnError, REBUILD_COMMAND, load_predict
 use serde_json::Value;
 
 fn dir() -> PathBuf {
-    let d = std::env::temp_dir().join(format!("aeps-nn-bad-{}", std::process::id()));
+    let d = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("aeps-nn-bad-{}", std::process::id()));
     std::fs::create_dir_all(&d).unwrap();
     d
 }

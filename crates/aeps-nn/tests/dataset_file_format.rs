@@ -8,7 +8,8 @@ use aeps_core::predictor::{KnotFeatures, knot_features};
 use aeps_nn::{Dataset, NnError, SyntheticConfig, reconstruct_knots};
 
 fn tmp(name: &str) -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!("aeps-nn-csv-{}", std::process::id()));
+    let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("aeps-nn-csv-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     dir.join(name)
 }

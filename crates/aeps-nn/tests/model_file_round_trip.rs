@@ -7,7 +7,8 @@ use aeps_core::predictor::{Knot, PowerEstimate, PowerPredictor};
 use aeps_nn::{BnnPredictor, GnnPredictor, ModelKind, load_predictor, model_kind};
 
 fn tmp(name: &str) -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!("aeps-nn-rt-{}", std::process::id()));
+    let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("aeps-nn-rt-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     dir.join(name)
 }

@@ -10,6 +10,11 @@
 //! (the planner's case: same structure every replan) and for a fresh one per replan
 //! (what a structure change costs). Timings live here, never in tests.
 //!
+//! A second sequence ("planner") solves the problem the planner itself builds
+//! (`aeps_sim::planner::avoidance_problem`: a waypoint at every knot of a geometric
+//! sidestep, acceleration and speed cones, a minimum altitude, one half-space per
+//! knot; no minimum-speed or maximum-altitude rows).
+//!
 //! Run: `cargo bench -p aeps-sim --bench smoother`
 
 use std::hint::black_box;
@@ -17,6 +22,7 @@ use std::time::{Duration, Instant};
 
 use aeps_core::Vec3;
 use aeps_core::predictor::Knot;
+use aeps_sim::planner::{AvoidanceMode, ObstacleTrack, avoidance_problem};
 use aeps_sim::smoother::{
     Smoother, SmootherConfig, SmootherProblem, SmootherStatus, fallback_brake_and_climb,
 };
@@ -65,6 +71,57 @@ fn replan(cfg: &SmootherConfig, start: Knot, episode: usize) -> SmootherProblem 
     b.build().expect("bench problem is valid")
 }
 
+/// The problem the planner builds ([`avoidance_problem`]): a geometric avoidance (a
+/// quintic sidestep of 3 m off the route, as the planner's lateral profile) of an
+/// obstacle crossing the route, a waypoint at every knot, the mode's acceleration
+/// cone, a speed cone, a minimum altitude and one half-space per knot.
+fn planner_replan(cfg: &SmootherConfig, start: Knot, episode: usize) -> SmootherProblem {
+    let n = cfg.knots;
+    let dt = cfg.dt_s;
+    let e = (episode % 5) as f64;
+    let track = ObstacleTrack {
+        id: 1,
+        position: Vec3::new(40.0 + 7.0 * e, -12.0 + 2.5 * start.t_s, 10.0),
+        velocity: Vec3::new(0.0, 2.5, 0.0),
+        half_extents: Vec3::new(0.4, 0.4, 0.6),
+    };
+    let mode = AvoidanceMode {
+        clearance_m: 2.0 + 0.2 * e,
+        speed_mps: 6.0,
+        accel_limit_mps2: 5.0,
+    };
+    let cross_x = 40.0 + 7.0 * e;
+    let quintic = |u: f64| {
+        let u = u.clamp(0.0, 1.0);
+        u * u * u * (10.0 - 15.0 * u + 6.0 * u * u)
+    };
+    let lateral = |x: f64| {
+        let d = x - cross_x;
+        -3.0 * (quintic((d + 20.0) / 12.0) - quintic((d - 8.0) / 12.0))
+    };
+    let at = |t: f64| {
+        let x = start.position.x + CRUISE_MPS * t;
+        Vec3::new(x, lateral(x), 10.0)
+    };
+    let knots: Vec<Knot> = (0..=n)
+        .map(|k| {
+            let t = k as f64 * dt;
+            if k == 0 {
+                return start;
+            }
+            let (p, pm, pp) = (at(t), at(t - dt), at(t + dt));
+            Knot {
+                t_s: start.t_s + t,
+                position: p,
+                velocity: (pp - pm) / (2.0 * dt),
+                acceleration: (pp - p * 2.0 + pm) / (dt * dt),
+            }
+        })
+        .collect();
+    avoidance_problem(cfg, &knots, &mode, &track, start.t_s, 0.3, 8.0)
+        .expect("planner-shaped problem is valid")
+}
+
 fn first_start() -> Knot {
     Knot {
         t_s: 0.0,
@@ -79,19 +136,25 @@ struct Replanner {
     cfg: SmootherConfig,
     start: Knot,
     step: usize,
+    planner_shaped: bool,
 }
 
 impl Replanner {
-    fn new(cfg: &SmootherConfig) -> Self {
+    fn new(cfg: &SmootherConfig, planner_shaped: bool) -> Self {
         Self {
             cfg: cfg.clone(),
             start: first_start(),
             step: 0,
+            planner_shaped,
         }
     }
 
     fn problem(&self) -> SmootherProblem {
-        replan(&self.cfg, self.start, self.step / EPISODE)
+        if self.planner_shaped {
+            planner_replan(&self.cfg, self.start, self.step / EPISODE)
+        } else {
+            replan(&self.cfg, self.start, self.step / EPISODE)
+        }
     }
 
     fn advance(&mut self, knots: &[Knot]) {
@@ -115,9 +178,9 @@ struct Stats {
 }
 
 /// Time `count` single replans; problems are built outside the timed region.
-fn measure(cfg: &SmootherConfig, count: usize, fresh: bool) -> Stats {
+fn measure(cfg: &SmootherConfig, count: usize, fresh: bool, planner_shaped: bool) -> Stats {
     let mut smoother = Smoother::new(cfg).unwrap();
-    let mut planner = Replanner::new(cfg);
+    let mut planner = Replanner::new(cfg, planner_shaped);
     let mut times = Vec::with_capacity(count);
     let (mut iterations, mut solved) = (0u64, 0);
     for _ in 0..count {
@@ -148,10 +211,14 @@ fn bench_replan(c: &mut Criterion) {
             knots: n,
             ..SmootherConfig::default()
         };
-        for (label, fresh) in [("reused", false), ("fresh", true)] {
-            let s = measure(&cfg, 1000, fresh);
+        for (label, fresh, shaped) in [
+            ("reused", false, false),
+            ("fresh", true, false),
+            ("planner", false, true),
+        ] {
+            let s = measure(&cfg, 1000, fresh, shaped);
             println!(
-                "smoother N={n:2} {label:6}: median {:7.1} us, p99 {:7.1} us, \
+                "smoother N={n:2} {label:7}: median {:7.1} us, p99 {:7.1} us, \
                  {:.1} iterations, {}/{} solved",
                 s.median.as_secs_f64() * 1e6,
                 s.p99.as_secs_f64() * 1e6,
@@ -161,21 +228,23 @@ fn bench_replan(c: &mut Criterion) {
             );
         }
         let mut group = c.benchmark_group(format!("smoother_replan_n{n}"));
-        group.bench_function("reused", |b| {
-            let mut smoother = Smoother::new(&cfg).unwrap();
-            let mut planner = Replanner::new(&cfg);
-            b.iter_custom(|iters| {
-                let mut total = Duration::ZERO;
-                for _ in 0..iters {
-                    let problem = planner.problem();
-                    let t = Instant::now();
-                    let sol = smoother.solve(black_box(&problem));
-                    total += t.elapsed();
-                    planner.advance(&sol.knots);
-                }
-                total
+        for (label, shaped) in [("reused", false), ("planner", true)] {
+            group.bench_function(label, |b| {
+                let mut smoother = Smoother::new(&cfg).unwrap();
+                let mut planner = Replanner::new(&cfg, shaped);
+                b.iter_custom(|iters| {
+                    let mut total = Duration::ZERO;
+                    for _ in 0..iters {
+                        let problem = planner.problem();
+                        let t = Instant::now();
+                        let sol = smoother.solve(black_box(&problem));
+                        total += t.elapsed();
+                        planner.advance(&sol.knots);
+                    }
+                    total
+                });
             });
-        });
+        }
         group.finish();
     }
 }

@@ -13,7 +13,7 @@ use crate::mission::{Ablation, Mission, MissionSpec, stream_seed, streams, trial
 use crate::planner::Case;
 use crate::scenario::Scenario;
 use crate::telemetry::TelemetryObserver;
-use crate::uav::{UavModel, sample_trajectory};
+use crate::uav::UavModel;
 use aeps_core::G;
 use aeps_core::Vec3;
 use aeps_core::bus::PowerBus;
@@ -56,11 +56,10 @@ pub fn fly_for_labels<W: WindField>(sc: &Scenario, knots: &[Knot], wind: &W) -> 
     let mut t = first.t_s;
     let mut k = 0usize;
     while t < t_end {
-        let Some(r) = sample_trajectory(knots, t) else {
+        let w = wind.wind_at(t, p);
+        let Some(a_cmd) = uav.track_plan(knots, t, p, v) else {
             break;
         };
-        let w = wind.wind_at(t, p);
-        let a_cmd = uav.track(&r, p, v);
         let d = uav.demand(a_cmd, v, w, bus.state(dt).bus_max_w(), dt);
         let s = bus.step(d.load_w, dt, &mut ems);
         let thrust = uav.thrust_for_delivered(&d, s.to_load_w, v, w);

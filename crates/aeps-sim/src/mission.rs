@@ -13,7 +13,7 @@ use crate::route::PatrolRoute;
 use crate::scenario::Scenario;
 use crate::telemetry::{EventLevel, PowerFrame, StepFrame, TelemetryObserver, UavFrame};
 use crate::tracker::{Tracker, TrackerConfig};
-use crate::uav::{UavModel, sample_trajectory};
+use crate::uav::UavModel;
 use crate::world::{EncounterCounter, ObstacleClass, ObstacleState, World};
 use aeps_core::Vec3;
 use aeps_core::bus::PowerBus;
@@ -172,8 +172,18 @@ pub struct MissionResult {
     pub mode_speed_mean_mps: f64,
     /// Avoidance plans the QP smoother solved.
     pub smoother_solved: u32,
-    /// Avoidance plans the smoother did not solve (the geometric plan was flown).
+    /// Avoidance plans the smoother did not solve (the geometric plan was flown, or
+    /// a safe stop when that was predicted to hit).
     pub smoother_failed: u32,
+    /// Replans that fell back to the safe stop (brake and climb): the smoother failed
+    /// and the geometric avoidance was predicted to hit.
+    #[serde(default)]
+    pub safe_stops: u32,
+    /// Plans handed to the controller whose knot accelerations exceed their mode's
+    /// acceleration limit (relative excess over 1e-5). Zero by construction (the
+    /// governor, the QP's cone, the safe stop's bound); counted to prove it.
+    #[serde(default)]
+    pub infeasible_plans: u32,
     /// Steps where power bound the acceleration.
     pub power_bound_steps: u32,
     /// Steps where tilt bound.
@@ -310,6 +320,8 @@ impl Mission {
         let mut tracks: Vec<ObstacleTrack> = Vec::new();
         let mut known_moving: Vec<u32> = Vec::new();
         let (mut replans, mut avoidances, mut fallbacks) = (0u32, 0u32, 0u32);
+        let mut safe_stops = 0u32;
+        let mut infeasible_plans = 0u32;
         let (mut qp_ok, mut qp_failed) = (0u32, 0u32);
         let (mut mode_c, mut mode_v) = (0.0, 0.0);
         let (mut soc_at, mut n_soc) = (0.0, 0u32);
@@ -385,6 +397,17 @@ impl Mission {
                 let pred = if use_predictor { Some(predictor) } else { None };
                 let new_plan = planner.plan(&input, pred, strategy.get());
                 replans += 1;
+                // Contract: the plan is dynamically feasible for the acceleration its
+                // mode was planned with (the QP's cone is applied at >= 0.5 m/s^2).
+                let limit = new_plan.mode.accel_limit_mps2.max(0.5);
+                if crate::planner::accel_excess(&new_plan.knots, limit) > 1e-5 {
+                    infeasible_plans += 1;
+                    obs.on_event(
+                        t,
+                        EventLevel::Warning,
+                        &format!("plan asks for more than its {limit:.2} m/s^2 acceleration limit"),
+                    );
+                }
                 match new_plan.smoother {
                     Some(crate::smoother::SmootherStatus::Solved) => qp_ok += 1,
                     Some(status) => {
@@ -392,7 +415,13 @@ impl Mission {
                         obs.on_event(
                             t,
                             EventLevel::Warning,
-                            &format!("smoother {status:?}: flying the geometric avoidance"),
+                            &if new_plan.kind == PlanKind::SafeStop {
+                                format!(
+                                    "smoother {status:?} and the geometric avoidance is predicted to hit: safe stop (brake and climb)"
+                                )
+                            } else {
+                                format!("smoother {status:?}: flying the geometric avoidance")
+                            },
                         );
                     }
                     None => {}
@@ -407,6 +436,9 @@ impl Mission {
                     if new_plan.kind == PlanKind::AvoidFallback {
                         fallbacks += 1;
                     }
+                }
+                if new_plan.kind == PlanKind::SafeStop {
+                    safe_stops += 1;
                     obs.on_event(t, EventLevel::Info, &format!(
                         "avoidance of track {} in {:.2} s: clearance {:.1} m, speed {:.1} m/s, accel limit {:.1} m/s^2 ({:?}, {} candidates)",
                         new_plan.threat.unwrap_or(0), new_plan.time_to_conflict_s, new_plan.mode.clearance_m, new_plan.mode.speed_mps, new_plan.mode.accel_limit_mps2, new_plan.kind, new_plan.candidates
@@ -423,23 +455,14 @@ impl Mission {
                         },
                     );
                 }
-                obs.on_plan(
-                    t,
-                    &new_plan.knots,
-                    match new_plan.kind {
-                        PlanKind::Patrol => "patrol",
-                        PlanKind::Avoid => "avoid",
-                        PlanKind::AvoidFallback => "avoid-fallback",
-                    },
-                );
+                obs.on_plan(t, &new_plan.knots, new_plan.kind.name());
                 plan = Some(new_plan);
             }
             let Some(current) = plan.as_ref() else { break };
-            let Some(reference) = sample_trajectory(&current.knots, t) else {
+            // Control through the power limit.
+            let Some(a_cmd) = uav.track_plan(&current.knots, t, p, v) else {
                 break;
             };
-            // Control through the power limit.
-            let a_cmd = uav.track(&reference, p, v);
             let available = bus.state(dt).bus_max_w();
             let demand = uav.demand(a_cmd, v, w, available, dt);
             match demand.binding {
@@ -610,6 +633,8 @@ impl Mission {
             mode_speed_mean_mps: nan_if(n_soc, mode_v),
             smoother_solved: qp_ok,
             smoother_failed: qp_failed,
+            safe_stops,
+            infeasible_plans,
             power_bound_steps: power_bound,
             tilt_bound_steps: tilt_bound,
             predictor_mae_w: nan_if(n_pred, pred_err),

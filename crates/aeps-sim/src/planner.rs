@@ -28,7 +28,11 @@ use aeps_core::propulsion::{AnyPowerModel, FlightState};
 use serde::{Deserialize, Serialize};
 
 use crate::route::PatrolRoute;
-use crate::smoother::{Smoother, SmootherConfig, SmootherProblem, SmootherStatus};
+use crate::smoother::{
+    Smoother, SmootherConfig, SmootherError, SmootherProblem, SmootherStatus,
+    fallback_brake_and_climb,
+};
+use crate::uav::sample_trajectory;
 
 /// The normal case's fixed avoidance setting (DESIGN.md section 4).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -229,6 +233,122 @@ impl ObstacleTrack {
     }
 }
 
+/// Make a geometric plan dynamically feasible for an acceleration limit: fly its
+/// reference (the curve the controller samples, [`sample_trajectory`]) with a
+/// critically damped tracking law (natural frequency [`GOVERNOR_OMEGA`], acceleration
+/// feedforward) whose acceleration is saturated at `a_max`, integrated in
+/// [`GOVERNOR_SUBSTEPS`] exact constant-acceleration sub-steps per knot interval, and
+/// keep the state at the knots. Where the geometric plan asks for no more than
+/// `a_max` the result follows it closely; where it asks for more (a route corner, a
+/// start velocity far from the plan's, a speed step) it rounds the corner as the UAV
+/// would have to. Every knot's acceleration norm is at most `a_max` afterwards (and so
+/// is the controller's reference between knots, which interpolates it linearly).
+pub fn govern(knots: &mut [Knot], a_max: f64) {
+    let a_max = if a_max.is_finite() {
+        a_max.max(0.0)
+    } else {
+        0.0
+    };
+    let clamp = |a: Vec3| {
+        let n = a.norm();
+        if n > a_max && n > 0.0 {
+            a * (a_max / n)
+        } else {
+            a
+        }
+    };
+    if knots.len() < 2 {
+        if let Some(k) = knots.first_mut() {
+            k.acceleration = clamp(k.acceleration);
+        }
+        return;
+    }
+    let reference = knots.to_vec();
+    let (w2, w2z) = (GOVERNOR_OMEGA * GOVERNOR_OMEGA, 2.0 * GOVERNOR_OMEGA);
+    let law = |t: f64, p: Vec3, v: Vec3| {
+        sample_trajectory(&reference, t).map_or(Vec3::ZERO, |r| {
+            clamp(r.acceleration + (r.position - p) * w2 + (r.velocity - v) * w2z)
+        })
+    };
+    let (mut p, mut v) = (reference[0].position, reference[0].velocity);
+    knots[0].acceleration = law(reference[0].t_s, p, v);
+    for k in 1..knots.len() {
+        let (t0, t1) = (reference[k - 1].t_s, reference[k].t_s);
+        let h = (t1 - t0) / GOVERNOR_SUBSTEPS as f64;
+        for i in 0..GOVERNOR_SUBSTEPS {
+            let a = law(t0 + i as f64 * h, p, v);
+            p += v * h + a * (0.5 * h * h);
+            v += a * h;
+        }
+        knots[k] = Knot {
+            t_s: t1,
+            position: p,
+            velocity: v,
+            acceleration: law(t1, p, v),
+        };
+    }
+}
+
+/// Natural frequency (rad/s) of [`govern`]'s tracking law.
+pub const GOVERNOR_OMEGA: f64 = 4.0;
+
+/// Sub-steps per knot interval in [`govern`] (0.05 s at the default 0.25 s knots).
+pub const GOVERNOR_SUBSTEPS: usize = 5;
+
+/// Largest knot acceleration norm of a plan over its limit, relative: 0 when every
+/// knot's `|a| <= limit`.
+#[must_use]
+pub fn accel_excess(knots: &[Knot], limit_mps2: f64) -> f64 {
+    let worst = knots
+        .iter()
+        .map(|k| k.acceleration.norm())
+        .fold(0.0, f64::max);
+    ((worst - limit_mps2) / limit_mps2.max(1e-9)).max(0.0)
+}
+
+/// The QP the planner smooths an avoidance with: minimum jerk near the geometric
+/// plan's knots (a waypoint at each), the mode's acceleration bound as a cone at every
+/// knot, a speed bound, a minimum altitude, and one separating half-space per knot
+/// keeping the obstacle's predicted centre `radius + hull + clearance / 2` away (or, at
+/// a knot where the geometric plan is already closer, no closer than it). Every knot
+/// gets its half-space, so consecutive replans share the problem's structure and the
+/// smoother reuses its solver and factorization pattern.
+pub fn avoidance_problem(
+    cfg: &SmootherConfig,
+    knots: &[Knot],
+    mode: &AvoidanceMode,
+    track: &ObstacleTrack,
+    t0: f64,
+    hull: f64,
+    max_speed_mps: f64,
+) -> Result<SmootherProblem, SmootherError> {
+    let Some(first) = knots.first() else {
+        return Err(SmootherError::LengthMismatch {
+            what: "avoidance knots",
+            expected: cfg.knots + 1,
+            got: 0,
+        });
+    };
+    let mut b = SmootherProblem::builder(cfg, *first)
+        .accel_limit(mode.accel_limit_mps2.max(0.5))
+        .max_speed(max_speed_mps)
+        .min_altitude(2.0);
+    let need = track.radius_m() + hull + 0.5 * mode.clearance_m;
+    for (k, kn) in knots.iter().enumerate().skip(1) {
+        b = b.waypoint(k, kn.position);
+        let o = track.predict(kn.t_s - t0);
+        let rel = kn.position - o;
+        let nrm = rel.normalized().unwrap_or_else(|| {
+            Vec3::new(-kn.velocity.y, kn.velocity.x, 0.0)
+                .normalized()
+                .unwrap_or(Vec3::Y)
+        });
+        let offset = (nrm.dot(o) + need).min(nrm.dot(kn.position));
+        b = b.half_space(k, nrm, offset);
+    }
+    b.build()
+}
+
 /// An avoidance mode.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct AvoidanceMode {
@@ -250,6 +370,23 @@ pub enum PlanKind {
     Avoid,
     /// The AEPS case found no covered aggressive mode and fell back to the normal one.
     AvoidFallback,
+    /// Neither the QP smoother nor the geometric avoidance gave a plan predicted to
+    /// keep clear of the threat: brake at the mode's acceleration limit and climb
+    /// (or hold altitude when the threat is above), the safe manoeuvre of last resort.
+    SafeStop,
+}
+
+impl PlanKind {
+    /// Name in logs and telemetry.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Patrol => "patrol",
+            Self::Avoid => "avoid",
+            Self::AvoidFallback => "avoid-fallback",
+            Self::SafeStop => "safe-stop",
+        }
+    }
 }
 
 /// A plan and how it was chosen.
@@ -408,11 +545,9 @@ impl Planner {
         }
     }
 
-    /// Refine an avoidance on the QP smoother: minimum jerk near the geometric plan's
-    /// knots, the mode's acceleration bound as a cone at every knot, a speed bound, and
-    /// a half-space per knot keeping the predicted obstacle at least half the mode's
-    /// clearance away. A failed solve keeps the geometric plan (already checked
-    /// against the predicted obstacle) and is reported in the status.
+    /// Refine an avoidance on the QP smoother ([`avoidance_problem`]). A failed solve
+    /// keeps the geometric plan (already checked against the predicted obstacle) and
+    /// is reported in the status.
     fn smooth(
         &mut self,
         knots: Vec<Knot>,
@@ -428,26 +563,10 @@ impl Planner {
         if n < 3 || smoother.config().knots + 1 != n {
             return (knots, None);
         }
-        let cfg = smoother.config().clone();
-        let mut b = SmootherProblem::builder(&cfg, knots[0])
-            .accel_limit(mode.accel_limit_mps2.max(0.5))
-            .max_speed(mode.speed_mps.max(self.cfg.cruise_speed_mps) + 2.0)
-            .min_altitude(2.0);
-        for (k, kn) in knots.iter().enumerate().skip(1) {
-            b = b.waypoint(k, kn.position);
-            let o = track.predict(kn.t_s - t0);
-            let rel = kn.position - o;
-            let need = track.radius_m() + hull + 0.5 * mode.clearance_m;
-            if rel.norm() < need + 4.0
-                && let Some(nrm) = rel.normalized()
-            {
-                let offset = nrm.dot(o) + need;
-                if nrm.dot(kn.position) >= offset {
-                    b = b.half_space(k, nrm, offset);
-                }
-            }
-        }
-        let Ok(problem) = b.build() else {
+        let max_speed = mode.speed_mps.max(self.cfg.cruise_speed_mps) + 2.0;
+        let Ok(problem) =
+            avoidance_problem(smoother.config(), &knots, mode, track, t0, hull, max_speed)
+        else {
             return (knots, Some(SmootherStatus::NumericalError));
         };
         let sol = smoother.solve(&problem);
@@ -554,6 +673,7 @@ impl Planner {
         if n > 1 {
             knots[0].acceleration = (knots[1].velocity - knots[0].velocity) / dt;
         }
+        govern(&mut knots, accel);
         knots
     }
 
@@ -612,8 +732,10 @@ impl Planner {
         let side = side * sgn;
         let lateral_now = rel.dot(side).max(0.0);
         let need = (clearance + track.radius_m() + inp.hull_radius_m - lateral_now).max(0.0) + 0.3;
-        // Quintic rest-to-rest peak acceleration is 5.77 d / T^2.
-        let t_move = (5.77 * need / accel.max(0.1)).sqrt().max(0.4);
+        // Quintic rest-to-rest peak acceleration is 5.77 d / T^2. The sidestep gets
+        // 80 % of the acceleration budget, the speed change (at most half of it, see
+        // `build`) the rest: sqrt(0.8^2 + 0.5^2) < 1, so `govern` need not saturate.
+        let t_move = (5.77 * need / (0.8 * accel).max(0.1)).sqrt().max(0.4);
         let t_start = inp.t_s;
         let leg = (self.cfg.aeps.leg_min_m + self.cfg.aeps.leg_max_m) * 0.5;
         let hold = (leg / speed.max(0.5)).max(2.0 * track.radius_m() / speed.max(0.5));
@@ -686,13 +808,13 @@ impl Planner {
                         self.lateral_for(inp, &nominal, &track, ttc, c, self.a_bus, v);
                     self.side = side;
                     let knots = self.build(inp, v, self.a_bus, Some(&lat));
-                    if Self::min_margin(
+                    let mm = Self::min_margin(
                         std::slice::from_ref(&track),
                         &knots,
                         inp.t_s,
                         inp.hull_radius_m,
-                    ) < c * 0.8
-                    {
+                    );
+                    if mm < c * 0.8 {
                         continue;
                     }
                     if !curvature_ok(&knots, a.mean_curvature_max_per_m) {
@@ -738,13 +860,39 @@ impl Planner {
         self.side = side;
         self.offset = lat.amp;
         let knots = self.build(inp, mode.speed_mps, mode.accel_limit_mps2, Some(&lat));
-        let (knots, status) = self.smooth(knots, &mode, &track, inp.t_s, inp.hull_radius_m);
-        let predicted = self.predict(predictor, &knots);
-        let kind = if self.case == Case::Aeps {
+        let (mut knots, status) = self.smooth(knots, &mode, &track, inp.t_s, inp.hull_radius_m);
+        let mut kind = if self.case == Case::Aeps {
             PlanKind::AvoidFallback
         } else {
             PlanKind::Avoid
         };
+        if status != Some(SmootherStatus::Solved)
+            && Self::min_margin(
+                std::slice::from_ref(&track),
+                &knots,
+                inp.t_s,
+                inp.hull_radius_m,
+            ) < 0.0
+            && let Some(first) = knots.first().copied()
+        {
+            // The QP failed and the geometric plan is predicted to hit: brake and
+            // climb (hold altitude if the threat comes from above) within the mode's
+            // acceleration limit.
+            let climb = if track.position.z > first.position.z + 0.5 {
+                0.0
+            } else {
+                1.0
+            };
+            knots = fallback_brake_and_climb(
+                first,
+                self.cfg.knot_dt_s,
+                knots.len().saturating_sub(1),
+                mode.accel_limit_mps2,
+                climb,
+            );
+            kind = PlanKind::SafeStop;
+        }
+        let predicted = self.predict(predictor, &knots);
         Plan {
             knots,
             kind,
@@ -833,4 +981,67 @@ fn curvature_ok(knots: &[Knot], max_mean: f64) -> bool {
         }
     }
     n == 0 || s / f64::from(n) <= max_mean
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn reference(f: impl Fn(f64) -> Vec3, n: usize, dt: f64) -> Vec<Knot> {
+        (0..n)
+            .map(|k| {
+                let t = k as f64 * dt;
+                let (p, pm, pp) = (f(t), f(t - dt), f(t + dt));
+                Knot {
+                    t_s: t,
+                    position: p,
+                    velocity: (pp - pm) / (2.0 * dt),
+                    acceleration: (pp - p * 2.0 + pm) / (dt * dt),
+                }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn govern_follows_a_feasible_plan_and_bounds_an_infeasible_one() {
+        // A sidestep of 2 m over 1.5 s at 5 m/s: peak lateral acceleration ~ 3.5 m/s^2.
+        let f = |t: f64| {
+            Vec3::new(
+                5.0 * t,
+                2.0 * (1.0 - (std::f64::consts::PI * t / 1.5).cos()) * 0.5,
+                10.0,
+            )
+        };
+        let r = reference(f, 40, 0.1);
+        let mut g = r.clone();
+        govern(&mut g, 10.0);
+        let worst = r
+            .iter()
+            .zip(&g)
+            .map(|(a, b)| a.position.distance(b.position))
+            .fold(0.0, f64::max);
+        println!("feasible: worst deviation {worst:.4} m");
+        assert!(
+            worst < 0.05,
+            "governed plan strays {worst} m from a feasible one"
+        );
+        // A right-angle corner at 5 m/s: the polyline asks for ~50 m/s^2 at the corner.
+        let corner = |t: f64| {
+            if t < 1.0 {
+                Vec3::new(5.0 * t, 0.0, 10.0)
+            } else {
+                Vec3::new(5.0, 5.0 * (t - 1.0), 10.0)
+            }
+        };
+        let mut c = reference(corner, 40, 0.1);
+        assert!(accel_excess(&c, 6.0) > 1.0);
+        govern(&mut c, 6.0);
+        assert!(accel_excess(&c, 6.0) < 1e-12);
+        let end = c.last().unwrap();
+        println!("corner: end {:?} vs {:?}", end.position, corner(3.9));
+        assert!(
+            end.position.distance(corner(3.9)) < 0.5,
+            "settles back onto the route"
+        );
+    }
 }

@@ -160,6 +160,15 @@ impl UavModel {
             + (reference.velocity - v) * self.cfg.velocity_gain
     }
 
+    /// Commanded acceleration to fly the plan `knots` at time `t_s` from state
+    /// `(p, v)`: [`UavModel::track`] of the reference at `t_s`
+    /// ([`sample_trajectory`]). None for an empty plan.
+    #[must_use]
+    pub fn track_plan(&self, knots: &[Knot], t_s: f64, p: Vec3, v: Vec3) -> Option<Vec3> {
+        let r = sample_trajectory(knots, t_s)?;
+        Some(self.track(&r, p, v))
+    }
+
     /// Apply the power and tilt limits and the attitude lag to a commanded
     /// acceleration, given the power the bus can deliver this step.
     pub fn demand(

@@ -15,7 +15,7 @@ use aeps_core::predictor::{Knot, PhysicsPredictor};
 use aeps_core::propulsion::AnyPowerModel;
 use aeps_sim::planner::{Case, ObstacleTrack, PlanInput, PlanKind, Planner, PlannerConfig};
 use aeps_sim::route::PatrolRoute;
-use aeps_sim::uav::{AirframeConfig, UavModel, sample_trajectory};
+use aeps_sim::uav::{AirframeConfig, UavModel};
 
 const HULL: f64 = 0.25;
 
@@ -56,8 +56,7 @@ fn fly(knots: &[Knot], cap_soc: f64) -> (f64, f64) {
     let mut peak = 0.0f64;
     for k in 0..300 {
         let t = f64::from(k) * dt;
-        let r = sample_trajectory(knots, t).unwrap();
-        let a_cmd = uav.track(&r, p, v);
+        let a_cmd = uav.track_plan(knots, t, p, v).unwrap();
         let d = uav.demand(a_cmd, v, Vec3::ZERO, bus.state(dt).bus_max_w(), dt);
         let s = bus.step(d.load_w, dt, &mut ems);
         peak = peak.max(s.to_load_w);
