@@ -39,7 +39,8 @@ fn every_plan_respects_its_modes_acceleration_limit() {
                 );
                 assert!(r.replans > 0);
                 assert_eq!(
-                    r.infeasible_plans, 0,
+                    r.infeasible_plans,
+                    0,
                     "{name} trial {trial} {}: plans over their acceleration limit",
                     case.name()
                 );
