@@ -19,6 +19,11 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use rapier3d::parry::query as parry_query;
 use rapier3d::prelude::*;
+
+/// Dynamic obstacles (vehicles, falling objects, other UAVs) from which the world keeps
+/// rapier's incremental broad-phase BVH optimizer on (measured crossover: between 100
+/// and 200).
+pub const BVH_OPTIMIZER_MIN_MOVING: u32 = 150;
 use serde::{Deserialize, Serialize};
 use std::sync::Mutex;
 
@@ -880,6 +885,17 @@ impl World {
         // step is a collision anyway (clearance 0). Rapier would otherwise sweep every
         // fast dynamic body each step (a third of the step's cost here).
         physics.integration_parameters.max_ccd_substeps = 0;
+        // Rapier re-optimizes subtrees of its broad-phase BVH every step. With few moving
+        // bodies the refit alone keeps the tree good and the optimizer is pure cost (a
+        // tenth of high.toml's mission time); with many it pays for itself
+        // (`cargo bench -p aeps-sim --bench mission_scaling`, 1 core: without it 8 %
+        // faster at 50 dynamic obstacles, 3 % slower at 200, 23 % slower at 800). The
+        // outputs of high.toml's missions are byte-identical either way.
+        let moving = cfg.vehicle_count + cfg.falling_object_count + cfg.uav_count;
+        if moving < BVH_OPTIMIZER_MIN_MOVING {
+            physics.broad_phase =
+                BroadPhaseBvh::with_optimization_strategy(BvhOptimizationStrategy::None);
+        }
         physics.insert_collider(
             ColliderBuilder::new(SharedShape::halfspace(Vector::Z)).user_data(TAG_GROUND),
             None,
