@@ -306,6 +306,41 @@ pub fn accel_excess(knots: &[Knot], limit_mps2: f64) -> f64 {
     ((worst - limit_mps2) / limit_mps2.max(1e-9)).max(0.0)
 }
 
+/// The closest approach of a track's predicted centre to a plan on each knot
+/// interval, both moving linearly between knots: `(time from t0, distance, obstacle
+/// centre then)` per interval (or the single knot of a one-knot plan). Checking only
+/// the knots would miss a fast crossing between them (two UAVs closing at 13 m/s
+/// cover 3 m per 0.25 s knot interval).
+fn closest_approaches<'a>(
+    track: &'a ObstacleTrack,
+    knots: &'a [Knot],
+    t0: f64,
+) -> impl Iterator<Item = (f64, f64, Vec3)> + 'a {
+    let single = (knots.len() == 1).then(|| {
+        let k = knots[0];
+        let o = track.predict(k.t_s - t0);
+        (k.t_s - t0, k.position.distance(o), o)
+    });
+    knots
+        .windows(2)
+        .map(move |w| {
+            let (a, b) = (w[0], w[1]);
+            let (oa, ob) = (track.predict(a.t_s - t0), track.predict(b.t_s - t0));
+            let r0 = a.position - oa;
+            let d = (b.position - ob) - r0;
+            let dd = d.dot(d);
+            let s = if dd > 1e-12 {
+                (-r0.dot(d) / dd).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            let t = a.t_s + s * (b.t_s - a.t_s) - t0;
+            ((r0 + d * s).norm(), t, oa + (ob - oa) * s)
+        })
+        .map(|(dist, t, o)| (t, dist, o))
+        .chain(single)
+}
+
 /// The QP the planner smooths an avoidance with: minimum jerk near the geometric
 /// plan's knots (a waypoint at each), the mode's acceleration bound as a cone at every
 /// knot, a speed bound, a minimum altitude, and one separating half-space per knot
@@ -545,9 +580,26 @@ impl Planner {
         }
     }
 
+    /// Use the smoother's interior-point settings of `settings` (its horizon and knot
+    /// spacing stay the planner's). For studies of the smoother's effect and for
+    /// tests that need it to fail (e.g. `max_iter = 1`).
+    pub fn set_smoother_settings(
+        &mut self,
+        settings: &SmootherConfig,
+    ) -> Result<(), SmootherError> {
+        let n = self.cfg.horizon_knots as usize;
+        self.smoother = Some(Smoother::new(&SmootherConfig {
+            knots: n.saturating_sub(1).max(1),
+            dt_s: self.cfg.knot_dt_s,
+            ..settings.clone()
+        })?);
+        Ok(())
+    }
+
     /// Refine an avoidance on the QP smoother ([`avoidance_problem`]). A failed solve
     /// keeps the geometric plan (already checked against the predicted obstacle) and
-    /// is reported in the status.
+    /// is reported in the status; [`Planner::plan`] then falls back to the safe stop
+    /// if that plan is predicted to hit.
     fn smooth(
         &mut self,
         knots: Vec<Knot>,
@@ -690,11 +742,10 @@ impl Planner {
         needed: f64,
     ) -> Option<(f64, f64, Vec3)> {
         let mut best: Option<(f64, f64, Vec3)> = None;
-        for k in knots {
-            let o = track.predict(k.t_s - t0);
-            let d = k.position.distance(o) - track.radius_m();
+        for (t, dist, o) in closest_approaches(track, knots, t0) {
+            let d = dist - track.radius_m();
             if d < needed && best.is_none_or(|b| d < b.1) {
-                best = Some((k.t_s - t0, d, o));
+                best = Some((t, d, o));
             }
         }
         best
@@ -703,9 +754,8 @@ impl Planner {
     fn min_margin(tracks: &[ObstacleTrack], knots: &[Knot], t0: f64, hull: f64) -> f64 {
         let mut m = f64::INFINITY;
         for tr in tracks {
-            for k in knots {
-                let d = k.position.distance(tr.predict(k.t_s - t0)) - tr.radius_m() - hull;
-                m = m.min(d);
+            for (_, dist, _) in closest_approaches(tr, knots, t0) {
+                m = m.min(dist - tr.radius_m() - hull);
             }
         }
         m

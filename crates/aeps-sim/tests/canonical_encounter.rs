@@ -105,6 +105,15 @@ fn charged_capacitor_keeps_the_plan_empty_one_does_not() {
         .iter()
         .map(|k| margin(k.position, k.t_s))
         .fold(f64::INFINITY, f64::min);
+    let planned_continuous = (0..300)
+        .filter_map(|k| {
+            let t = f64::from(k) * 0.01;
+            aeps_sim::uav::sample_trajectory(&plan.knots, t).map(|r| margin(r.position, t))
+        })
+        .fold(f64::INFINITY, f64::min);
+    println!(
+        "planned clearance at knots {planned:.3}, along the reference {planned_continuous:.3}"
+    );
     let peak_planned = plan.predicted.iter().map(|e| e.mean_w).fold(0.0, f64::max);
     assert!(
         peak_planned > 160.0,
