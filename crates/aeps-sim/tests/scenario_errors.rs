@@ -140,3 +140,18 @@ fn hundred_thousand_mutations_never_panic() {
         )
         .unwrap();
 }
+
+#[test]
+#[ignore = "long fuzz run: cargo test -p aeps-sim --test scenario_errors -- --ignored"]
+fn hundred_thousand_arbitrary_inputs_never_panic() {
+    let mut runner = proptest::test_runner::TestRunner::new(ProptestConfig {
+        cases: 100_000,
+        ..ProptestConfig::default()
+    });
+    runner
+        .run(&prop::collection::vec(any::<u8>(), 0..600), |bytes| {
+            check_never_panics(&String::from_utf8_lossy(&bytes));
+            Ok(())
+        })
+        .unwrap();
+}
