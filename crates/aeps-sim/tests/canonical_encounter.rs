@@ -4,8 +4,12 @@
 //! P_max, and it keeps the larger clearance. The outcome follows from the power
 //! physics, not from a flag.
 //!
-//! Known gap (issue 4): neither flight keeps the full planned clearance yet: the
-//! controller's tracking lag on a 0.9 s dodge costs 0.4-1 m (numbers printed).
+//! Known gap (issue 4): the charged flight does not keep the full planned clearance
+//! (2.26 m along the reference at commit a4e118e; flown 1.96 m charged, 1.55 m
+//! empty). The loss is the airframe's first-order attitude lag (0.1 s): with the lag
+//! set to 0 the charged flight keeps 2.29 m and the empty one 1.99 m, the contract
+//! as the issue states it. Stiffer position gains recover only part (2.15 m at
+//! 25 / 10); feeding the reference acceleration one lag ahead made it worse (1.79 m).
 
 use aeps_core::G;
 use aeps_core::Vec3;
