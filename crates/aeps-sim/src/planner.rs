@@ -341,6 +341,16 @@ fn closest_approaches<'a>(
         .chain(single)
 }
 
+/// A smoother over the planner's horizon (its knots after the fixed start, at its
+/// knot spacing) with the interior-point settings of `settings`.
+fn smoother_for(cfg: &PlannerConfig, settings: &SmootherConfig) -> Result<Smoother, SmootherError> {
+    Smoother::new(&SmootherConfig {
+        knots: (cfg.horizon_knots as usize).saturating_sub(1).max(1),
+        dt_s: cfg.knot_dt_s,
+        ..settings.clone()
+    })
+}
+
 /// The QP the planner smooths an avoidance with: minimum jerk near the geometric
 /// plan's knots (a waypoint at each), the mode's acceleration bound as a cone at every
 /// knot, a speed bound, a minimum altitude, and one separating half-space per knot
@@ -571,12 +581,7 @@ impl Planner {
             times: vec![0.0; n],
             offset: 0.0,
             side: Vec3::Y,
-            smoother: Smoother::new(&SmootherConfig {
-                knots: n.saturating_sub(1).max(1),
-                dt_s: cfg.knot_dt_s,
-                ..SmootherConfig::default()
-            })
-            .ok(),
+            smoother: smoother_for(&cfg, &SmootherConfig::default()).ok(),
         }
     }
 
@@ -587,12 +592,7 @@ impl Planner {
         &mut self,
         settings: &SmootherConfig,
     ) -> Result<(), SmootherError> {
-        let n = self.cfg.horizon_knots as usize;
-        self.smoother = Some(Smoother::new(&SmootherConfig {
-            knots: n.saturating_sub(1).max(1),
-            dt_s: self.cfg.knot_dt_s,
-            ..settings.clone()
-        })?);
+        self.smoother = Some(smoother_for(&self.cfg, settings)?);
         Ok(())
     }
 
