@@ -453,6 +453,31 @@ fn read_text(path: &Path, what: &str) -> Result<String> {
     std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))
 }
 
+/// Check that a trials.csv row belongs to a run of `trials` trials, shard `(k, n)`,
+/// flying `cases` under `master_seed`; `at` names the row in the error.
+pub(crate) fn check_row(
+    r: &MissionResult,
+    trials: u64,
+    (k, n): (u64, u64),
+    cases: &[Case],
+    master_seed: u64,
+    at: &str,
+) -> Result<()> {
+    if r.trial >= trials || r.trial % n != k - 1 {
+        bail!("{at} does not belong to shard {k}/{n} of {trials} trials");
+    }
+    if !cases.contains(&r.case) {
+        bail!("{at}: case {} was not flown in this run", r.case.name());
+    }
+    if r.seed != trial_seed(master_seed, r.trial) {
+        bail!(
+            "{at}: seed {} is not the seed of this trial under master seed {master_seed}",
+            r.seed
+        );
+    }
+    Ok(())
+}
+
 /// Read a run folder (summary.json and trials.csv) and check it: every row belongs to
 /// the folder's shard, trial and seed agree with the master seed, no `(trial, case)`
 /// twice, as many rows as `missions_done`, and the rows written back give trials.csv
@@ -471,27 +496,18 @@ pub fn read_run_folder(dir: &Path) -> Result<RunFolder> {
     let csv_text = read_text(&csv_path, what)?;
     let header = parse_header(&sum_text, &sum_path.display().to_string())?;
     let csv_name = csv_path.display().to_string();
-    let (k, n) = header.shard;
     let mut rows = BTreeMap::new();
     for row in parse_trials_csv(&csv_text, &csv_name)? {
         let r = &row.result;
         let at = format!("{csv_name}: trial {} ({})", r.trial, r.case.name());
-        if r.trial >= header.trials_requested || r.trial % n != k - 1 {
-            bail!(
-                "{at} does not belong to shard {k}/{n} of {} trials",
-                header.trials_requested
-            );
-        }
-        if !header.cases.contains(&r.case) {
-            bail!("{at}: case {} was not flown in this run", r.case.name());
-        }
-        if r.seed != trial_seed(header.master_seed, r.trial) {
-            bail!(
-                "{at}: seed {} is not the seed of this trial under master seed {}",
-                r.seed,
-                header.master_seed
-            );
-        }
+        check_row(
+            r,
+            header.trials_requested,
+            header.shard,
+            &header.cases,
+            header.master_seed,
+            &at,
+        )?;
         if !row.mcap.is_empty() && row.mcap != mcap_name(r.trial, r.case) {
             bail!(
                 "{at}: mcap {:?}, expected {:?}",

@@ -584,7 +584,6 @@ pub fn load_resume(dir: &Path, threads: usize, progress: bool) -> Result<ResumeS
             }
         }
     }
-    let planned: std::collections::BTreeSet<(u64, Case)> = jobs_of(&options).into_iter().collect();
     let mut done = BTreeMap::new();
     let csv_path = dir.join("trials.csv");
     if csv_path.exists() {
@@ -594,27 +593,26 @@ pub fn load_resume(dir: &Path, threads: usize, progress: bool) -> Result<ResumeS
         for row in crate::merge::parse_trials_csv(&csv_text, &csv_name)? {
             let r = row.result;
             let key = (r.trial, r.case);
-            if !planned.contains(&key) {
-                bail!(
-                    "{csv_name}: trial {} ({}) is not a mission of this run (edited by hand?)",
-                    r.trial,
-                    r.case.name()
-                );
-            }
-            if r.seed != aeps_sim::mission::trial_seed(scenario.master_seed, r.trial) {
-                bail!(
-                    "{csv_name}: trial {} ({}) has seed {}, not this run's (edited by hand?)",
-                    r.trial,
-                    r.case.name(),
-                    r.seed
-                );
-            }
+            crate::merge::check_row(
+                &r,
+                options.trials,
+                options.shard,
+                &options.cases,
+                scenario.master_seed,
+                &format!("{csv_name}: trial {} ({})", r.trial, r.case.name()),
+            )?;
             // A finished row always has its complete MCAP (the log is renamed into
             // place before the row is written); fly it again if it went missing.
             if options.mcap && !dir.join(mcap_name(r.trial, r.case)).is_file() {
                 continue;
             }
-            done.insert(key, r);
+            if done.insert(key, r).is_some() {
+                bail!(
+                    "{csv_name}: trial {} ({}) appears twice (edited by hand?)",
+                    key.0,
+                    key.1.name()
+                );
+            }
         }
     }
     Ok(ResumeState {
