@@ -46,6 +46,30 @@ enum PredictorArg {
     Physics,
 }
 
+impl From<AblationArg> for Ablation {
+    fn from(a: AblationArg) -> Self {
+        match a {
+            AblationArg::None => Self::None,
+            AblationArg::NoPrecharge => Self::NoPrecharge,
+            AblationArg::Oracle => Self::Oracle,
+            AblationArg::PhysicsPredictor => Self::PhysicsPredictor,
+            AblationArg::NoReserve => Self::NoReserve,
+        }
+    }
+}
+
+impl PredictorArg {
+    /// The model file of a learned predictor (`--model`, else the shipped one);
+    /// None for the physics predictor.
+    fn model_file(self, model: Option<PathBuf>) -> Option<PathBuf> {
+        match self {
+            Self::Physics => None,
+            Self::Bnn => Some(model.unwrap_or_else(|| PathBuf::from("models/bnn.json"))),
+            Self::Gnn => Some(model.unwrap_or_else(|| PathBuf::from("models/gnn.json"))),
+        }
+    }
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Fly paired normal vs AEPS missions and print the comparison.
@@ -445,26 +469,12 @@ fn main() -> ExitCode {
                     CaseArg::Normal => vec![Case::Normal],
                     CaseArg::Aeps => vec![Case::Aeps],
                 },
-                ablation: match ablation {
-                    AblationArg::None => Ablation::None,
-                    AblationArg::NoPrecharge => Ablation::NoPrecharge,
-                    AblationArg::Oracle => Ablation::Oracle,
-                    AblationArg::PhysicsPredictor => Ablation::PhysicsPredictor,
-                    AblationArg::NoReserve => Ablation::NoReserve,
-                },
+                ablation: ablation.into(),
                 mcap: !no_mcap,
                 shard,
                 force,
                 progress: std::io::stderr().is_terminal(),
-                model: match predictor {
-                    PredictorArg::Physics => None,
-                    PredictorArg::Bnn => {
-                        Some(model.unwrap_or_else(|| PathBuf::from("models/bnn.json")))
-                    }
-                    PredictorArg::Gnn => {
-                        Some(model.unwrap_or_else(|| PathBuf::from("models/gnn.json")))
-                    }
-                },
+                model: predictor.model_file(model),
             };
             if let Some(m) = &opts.model
                 && !m.exists()
@@ -568,23 +578,9 @@ fn main() -> ExitCode {
                     Some(_) => threads.unwrap_or(1).clamp(1, 1024),
                     None => thread_count(threads),
                 },
-                ablation: match ablation {
-                    AblationArg::None => Ablation::None,
-                    AblationArg::NoPrecharge => Ablation::NoPrecharge,
-                    AblationArg::Oracle => Ablation::Oracle,
-                    AblationArg::PhysicsPredictor => Ablation::PhysicsPredictor,
-                    AblationArg::NoReserve => Ablation::NoReserve,
-                },
+                ablation: ablation.into(),
                 mcap: !no_mcap,
-                model: match predictor {
-                    PredictorArg::Physics => None,
-                    PredictorArg::Bnn => {
-                        Some(model.unwrap_or_else(|| PathBuf::from("models/bnn.json")))
-                    }
-                    PredictorArg::Gnn => {
-                        Some(model.unwrap_or_else(|| PathBuf::from("models/gnn.json")))
-                    }
-                },
+                model: predictor.model_file(model),
                 force,
                 progress: std::io::stderr().is_terminal(),
             };
