@@ -199,7 +199,13 @@ fn killed_runs_resume_to_the_uninterrupted_bytes() {
         if !finished_first {
             use std::os::unix::process::ExitStatusExt;
             match *sig {
-                "KILL" => assert_eq!(status.signal(), Some(9), "{what}: {status:?}"),
+                // The run may finish between the check above and the signal: exit 0
+                // is right then, and only with every mission written.
+                "KILL" => assert!(
+                    status.signal() == Some(9)
+                        || (status.code() == Some(0) && rows(&dir) == PLANNED),
+                    "{what}: {status:?}"
+                ),
                 // Exit 3 says interrupted; 0 only when every mission had finished.
                 _ => assert!(
                     status.code() == Some(3) || (status.code() == Some(0) && rows(&dir) == PLANNED),

@@ -5,7 +5,21 @@
 //! (reference acceleration plus position and velocity feedback). The power-motion
 //! relation of aeps-core clips it to what the bus can deliver right now, the tilt
 //! limit clips its direction, and the body's thrust axis follows the commanded
-//! direction with a first-order lag. The electrical power of the thrust is the load
+//! direction with a first-order lag.
+//!
+//! # Lag compensation
+//!
+//! The attitude plant is the first-order lag `axis' = (s - axis) / tau` towards the
+//! direction setpoint `s`. A controller that commanded `s = d`, the direction of the
+//! thrust it wants, would always trail a turning `d` by about `tau` (at 0.1 s and a
+//! 5 m/s sidestep that costs decimetres of clearance). The controller knows its
+//! airframe, so it commands the lead `s = d + tau d'` instead, with `d'` the rate of
+//! the thrust direction that the reference's jerk implies
+//! (`d' = (m j - (m j . d) d) / |T|`). Then the direction error `e = d - axis` obeys
+//! `e' = -e / tau`: it decays with the plant's own time constant and a smooth
+//! reference is flown without lag. Only the planned jerk enters the lead (never the
+//! feedback terms, which would amplify noise), and the setpoint obeys the tilt limit.
+//! [`AirframeConfig::lag_compensation`] switches it off to fly the plain lag. The electrical power of the thrust is the load
 //! the bus is asked for; if the bus delivers less, the thrust is what the delivered
 //! power buys. Gravity, the thrust, and the aerodynamic body force of the power model
 //! (drag and fuselage lift, from the air-relative velocity, so wind acts through it)
@@ -37,6 +51,10 @@ pub struct AirframeConfig {
     pub position_gain: f64,
     /// Velocity feedback gain (1/s). Default 4.
     pub velocity_gain: f64,
+    /// Lead the attitude setpoint by the attitude time constant along the thrust
+    /// direction rate the reference's jerk implies (see the module docs). Default
+    /// true; false commands the thrust direction itself and the axis trails it.
+    pub lag_compensation: bool,
 }
 
 impl Default for AirframeConfig {
@@ -48,6 +66,7 @@ impl Default for AirframeConfig {
             tilt_limit_deg: 75.0,
             position_gain: 4.0,
             velocity_gain: 4.0,
+            lag_compensation: true,
         }
     }
 }
@@ -101,6 +120,26 @@ impl AirframeConfig {
     }
 }
 
+/// What the controller commands for one step: an acceleration and the reference
+/// jerk it anticipates (zero for a plain acceleration command).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Command {
+    /// Commanded acceleration, gravity excluded (m/s^2).
+    pub accel: Vec3,
+    /// Jerk of the reference being tracked (m/s^3): the feedforward of the
+    /// attitude lag compensation.
+    pub jerk: Vec3,
+}
+
+impl From<Vec3> for Command {
+    fn from(accel: Vec3) -> Self {
+        Command {
+            accel,
+            jerk: Vec3::ZERO,
+        }
+    }
+}
+
 /// The thrust a step asks for.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct ThrustDemand {
@@ -136,6 +175,21 @@ impl UavModel {
             axis: Vec3::Z,
         }
     }
+    /// A UAV already flying at `velocity` with `acceleration` (gravity excluded) in
+    /// `wind`, its thrust axis along the thrust that takes (in trim, so a test or an
+    /// autopilot started mid-flight does not begin with an attitude transient).
+    #[must_use]
+    pub fn in_flight(cfg: AirframeConfig, velocity: Vec3, acceleration: Vec3, wind: Vec3) -> Self {
+        let mut u = Self::new(cfg);
+        let state = FlightState {
+            velocity,
+            acceleration: Vec3::ZERO,
+            wind,
+        };
+        let t = acceleration * u.mass_kg() + PowerMotion::new(&u.model).base_thrust_n(&state);
+        u.axis = t.normalized().filter(|a| a.z > 0.0).unwrap_or(Vec3::Z);
+        u
+    }
     /// The power model.
     #[must_use]
     pub fn model(&self) -> &AnyPowerModel {
@@ -160,25 +214,33 @@ impl UavModel {
             + (reference.velocity - v) * self.cfg.velocity_gain
     }
 
-    /// Commanded acceleration to fly the plan `knots` at time `t_s` from state
-    /// `(p, v)`: [`UavModel::track`] of the reference at `t_s`
-    /// ([`sample_trajectory`]). None for an empty plan.
+    /// The command to fly the plan `knots` at time `t_s` from state `(p, v)`:
+    /// [`UavModel::track`] of the reference at `t_s` ([`sample_trajectory`]) and the
+    /// reference's jerk ([`sample_jerk`]). None for an empty plan.
     #[must_use]
-    pub fn track_plan(&self, knots: &[Knot], t_s: f64, p: Vec3, v: Vec3) -> Option<Vec3> {
+    pub fn track_plan(&self, knots: &[Knot], t_s: f64, p: Vec3, v: Vec3) -> Option<Command> {
         let r = sample_trajectory(knots, t_s)?;
-        Some(self.track(&r, p, v))
+        Some(Command {
+            accel: self.track(&r, p, v),
+            jerk: sample_jerk(knots, t_s),
+        })
     }
 
-    /// Apply the power and tilt limits and the attitude lag to a commanded
-    /// acceleration, given the power the bus can deliver this step.
+    /// Apply the power and tilt limits and the attitude lag to a command (a
+    /// [`Command`] or a plain acceleration), given the power the bus can deliver
+    /// this step.
     pub fn demand(
         &mut self,
-        accel_cmd: Vec3,
+        command: impl Into<Command>,
         velocity: Vec3,
         wind: Vec3,
         available_w: f64,
         dt_s: f64,
     ) -> ThrustDemand {
+        let Command {
+            accel: accel_cmd,
+            jerk,
+        } = command.into();
         let state = FlightState {
             velocity,
             acceleration: Vec3::ZERO,
@@ -210,12 +272,36 @@ impl UavModel {
         }
         let dir = t_des.normalized().unwrap_or(Vec3::Z);
         let tau = self.cfg.attitude_time_constant_s;
+        let setpoint = if self.cfg.lag_compensation && tau > 0.0 && jerk.is_finite() {
+            // d' = (m j - (m j . d) d) / |T|, the lead s = d + tau d' within the tilt
+            // limit (see the module docs).
+            // T = m a + b(v): the thrust turns with the jerk and with the change of
+            // the aerodynamic force as the velocity follows the commanded acceleration.
+            let ahead = FlightState {
+                velocity: velocity + accel * dt_s,
+                ..state
+            };
+            let t_dot = jerk * m + (pm.base_thrust_n(&ahead) - b) / dt_s;
+            let d_rate = (t_dot - dir * t_dot.dot(dir)) / t_des.norm();
+            let s = dir + d_rate * tau;
+            let h = s.horizontal_norm();
+            let s = if s.z > 0.0 && h <= tan_max * s.z {
+                s
+            } else {
+                let z = s.z.max(1e-3);
+                let scale = if h > 0.0 { tan_max * z / h } else { 1.0 };
+                Vec3::new(s.x * scale, s.y * scale, z)
+            };
+            s.normalized().unwrap_or(dir)
+        } else {
+            dir
+        };
         let alpha = if tau > 0.0 {
             (dt_s / tau).min(1.0)
         } else {
             1.0
         };
-        self.axis = (self.axis + (dir - self.axis) * alpha)
+        self.axis = (self.axis + (setpoint - self.axis) * alpha)
             .normalized()
             .unwrap_or(Vec3::Z);
         // The rotors produce thrust along the axis they have; project the demand.
@@ -340,6 +426,31 @@ pub fn sample_trajectory(knots: &[Knot], t_s: f64) -> Option<Knot> {
     })
 }
 
+/// The jerk (m/s^3) of the reference [`sample_trajectory`] gives at `t_s`: its
+/// acceleration is linear between knots, so this is the slope on the knot interval
+/// that holds `t_s`. Zero before the first knot, after the last and for an empty or
+/// single-knot plan.
+#[must_use]
+pub fn sample_jerk(knots: &[Knot], t_s: f64) -> Vec3 {
+    let (Some(first), Some(last)) = (knots.first(), knots.last()) else {
+        return Vec3::ZERO;
+    };
+    if knots.len() < 2 || t_s < first.t_s || t_s >= last.t_s {
+        return Vec3::ZERO;
+    }
+    let k = knots
+        .partition_point(|k| k.t_s <= t_s)
+        .saturating_sub(1)
+        .min(knots.len() - 2);
+    let (a, b) = (&knots[k], &knots[k + 1]);
+    let h = b.t_s - a.t_s;
+    if h > 0.0 {
+        (b.acceleration - a.acceleration) / h
+    } else {
+        Vec3::ZERO
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -381,5 +492,101 @@ mod tests {
             .collect();
         let s = sample_trajectory(&k, 1.3).unwrap();
         assert!((s.position.x - 2.6).abs() < 1e-12 && (s.velocity.x - 2.0).abs() < 1e-12);
+    }
+
+    /// A knot on a circle of radius `r` flown at `omega` rad/s (exact p, v, a).
+    fn circle(r: f64, omega: f64, t: f64) -> Knot {
+        let (s, c) = (omega * t).sin_cos();
+        Knot {
+            t_s: t,
+            position: Vec3::new(r * c, r * s, 10.0),
+            velocity: Vec3::new(-r * omega * s, r * omega * c, 0.0),
+            acceleration: Vec3::new(-r * omega * omega * c, -r * omega * omega * s, 0.0),
+        }
+    }
+
+    #[test]
+    fn sample_jerk_is_the_interval_slope() {
+        let knots: Vec<Knot> = (0..3)
+            .map(|i| circle(5.0, 1.0, f64::from(i) * 0.5))
+            .collect();
+        let j = sample_jerk(&knots, 0.7);
+        let expect = (knots[2].acceleration - knots[1].acceleration) / 0.5;
+        assert!((j - expect).norm() < 1e-12, "{j:?} vs {expect:?}");
+        assert_eq!(sample_jerk(&knots, -1.0), Vec3::ZERO);
+        assert_eq!(sample_jerk(&knots, 1.0), Vec3::ZERO);
+        assert_eq!(sample_jerk(&knots[..1], 0.0), Vec3::ZERO);
+        assert_eq!(sample_jerk(&[], 0.0), Vec3::ZERO);
+    }
+
+    /// Fly a 5 m circle at 1.2 rad/s (7.2 m/s^2 centripetal) with exact state
+    /// feedback and no power limit; the largest distance from the reference (m) after
+    /// the first turn.
+    fn circle_error(cfg: AirframeConfig) -> f64 {
+        let (r, omega, dt) = (5.0, 1.2, 0.005);
+        let knots: Vec<Knot> = (0..=200)
+            .map(|i| circle(r, omega, f64::from(i) * 0.05))
+            .collect();
+        let k0 = knots[0];
+        let mut u = UavModel::in_flight(cfg, k0.velocity, k0.acceleration, Vec3::ZERO);
+        let (mut p, mut v) = (k0.position, k0.velocity);
+        let mut worst = 0.0f64;
+        for i in 0..1600 {
+            let t = f64::from(i) * dt;
+            let cmd = u.track_plan(&knots, t, p, v).unwrap();
+            let d = u.demand(cmd, v, Vec3::ZERO, 1e4, dt);
+            let f = u.force_n(d.thrust_n, v, Vec3::ZERO);
+            v += (f / u.mass_kg() - Vec3::Z * G) * dt;
+            p += v * dt;
+            if t > 2.0 * std::f64::consts::PI / omega {
+                worst = worst.max(p.distance(sample_trajectory(&knots, t + dt).unwrap().position));
+            }
+        }
+        worst
+    }
+
+    #[test]
+    fn lag_compensation_removes_the_lag_on_a_smooth_turn() {
+        let lead = circle_error(AirframeConfig::default());
+        let plain = circle_error(AirframeConfig {
+            lag_compensation: false,
+            ..AirframeConfig::default()
+        });
+        let none = circle_error(AirframeConfig {
+            attitude_time_constant_s: 0.0,
+            ..AirframeConfig::default()
+        });
+        println!(
+            "circle tracking error: lead {lead:.4} m, plain lag {plain:.4} m, no lag {none:.4} m"
+        );
+        assert!(
+            plain > 0.1,
+            "a 0.1 s lag should cost a decimetre on this turn: {plain}"
+        );
+        assert!(
+            lead < 0.2 * plain,
+            "the lead should remove most of it: {lead} vs {plain}"
+        );
+        assert!(lead < 2.0 * none + 0.01, "{lead} vs lag-free {none}");
+    }
+
+    #[test]
+    fn in_flight_starts_in_trim() {
+        let cfg = AirframeConfig::default();
+        let v = Vec3::new(8.0, 0.0, 0.0);
+        let mut u = UavModel::in_flight(cfg, v, Vec3::ZERO, Vec3::ZERO);
+        let axis = u.axis();
+        assert!(
+            axis.x > 0.0 && axis.z > 0.9,
+            "tilted into the drag: {axis:?}"
+        );
+        let d = u.demand(Vec3::ZERO, v, Vec3::ZERO, 1e4, 0.01);
+        assert!(
+            (d.axis - axis).norm() < 1e-9,
+            "trim holds: {:?} vs {axis:?}",
+            d.axis
+        );
+        let f = u.force_n(d.thrust_n, v, Vec3::ZERO) - Vec3::Z * (u.mass_kg() * G);
+        assert!(f.norm() < 1e-9, "no net force in trim: {f:?}");
     }
 }

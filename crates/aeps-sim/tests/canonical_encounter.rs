@@ -1,15 +1,15 @@
 //! In a canonical encounter (one falling object across the route), the same AEPS plan
 //! that counts on the capacitor is flown twice, with the capacitor charged and at its
-//! minimum voltage, everything else equal: only the charged flight draws more than
-//! P_max, and it keeps the larger clearance. The outcome follows from the power
-//! physics, not from a flag.
+//! minimum voltage, everything else equal. The charged flight draws more than P_max
+//! and keeps at least the plan's own hull-to-surface clearance (the minimum along the
+//! reference the controller samples); the empty flight cannot draw more than P_max and
+//! does not keep it. The outcome follows from the power physics, not from a flag.
 //!
-//! Known gap (issue 4): the charged flight does not keep the full planned clearance
-//! (2.26 m along the reference at commit a4e118e; flown 1.96 m charged, 1.55 m
-//! empty). The loss is the airframe's first-order attitude lag (0.1 s): with the lag
-//! set to 0 the charged flight keeps 2.29 m and the empty one 1.99 m, the contract
-//! as the issue states it. Stiffer position gains recover only part (2.15 m at
-//! 25 / 10); feeding the reference acceleration one lag ahead made it worse (1.79 m).
+//! Two things make the contract hold for an airframe whose thrust axis lags by
+//! 0.1 s: the plan starts from the UAV's acceleration and changes it no faster than
+//! the lag allows (`Planner::with_attitude_lag`), and the controller leads its
+//! attitude setpoint by the lag (`AirframeConfig::lag_compensation`). The second test
+//! shows the contract failing without the lead.
 
 use aeps_core::G;
 use aeps_core::Vec3;
@@ -17,7 +17,7 @@ use aeps_core::bus::{PowerBus, PowerSystemConfig};
 use aeps_core::ems::{PredictiveConfig, PredictiveStrategy, RuleBasedConfig, RuleBasedStrategy};
 use aeps_core::predictor::{Knot, PhysicsPredictor};
 use aeps_core::propulsion::AnyPowerModel;
-use aeps_sim::planner::{Case, ObstacleTrack, PlanInput, PlanKind, Planner, PlannerConfig};
+use aeps_sim::planner::{Case, ObstacleTrack, Plan, PlanInput, PlanKind, Planner, PlannerConfig};
 use aeps_sim::route::PatrolRoute;
 use aeps_sim::uav::{AirframeConfig, UavModel};
 
@@ -39,11 +39,15 @@ fn margin(p: Vec3, t: f64) -> f64 {
     p.distance(o.predict(t)) - o.radius_m() - HULL
 }
 
-/// Fly `knots` from rest-at-cruise with the capacitor at `cap_soc`; the minimum
-/// clearance to the falling object (m).
-fn fly(knots: &[Knot], cap_soc: f64) -> (f64, f64) {
-    let airframe = AirframeConfig::default();
-    let mut uav = UavModel::new(airframe);
+/// Fly `knots` from trim at cruise with the capacitor at `cap_soc`; the minimum
+/// clearance to the falling object (m) and the peak power delivered (W).
+fn fly(knots: &[Knot], cap_soc: f64, airframe: AirframeConfig) -> (f64, f64) {
+    let mut uav = UavModel::in_flight(
+        airframe,
+        knots[0].velocity,
+        knots[0].acceleration,
+        Vec3::ZERO,
+    );
     let mut power = PowerSystemConfig::default();
     power.fuel_cell.initial_power_w = 30.0;
     let mut bus = PowerBus::new(&power).unwrap();
@@ -73,9 +77,10 @@ fn fly(knots: &[Knot], cap_soc: f64) -> (f64, f64) {
     (min_margin, peak)
 }
 
-#[test]
-fn charged_capacitor_keeps_the_plan_empty_one_does_not() {
-    let model = AnyPowerModel::from(&AirframeConfig::default().power_model);
+/// The canonical plan, its clearance at the knots and along the sampled reference.
+fn canonical_plan() -> (Plan, f64, f64) {
+    let airframe = AirframeConfig::default();
+    let model = AnyPowerModel::from(&airframe.power_model);
     let route = PatrolRoute::new(vec![[0.0, 0.0, 12.0], [200.0, 0.0, 12.0]]).unwrap();
     let mut planner = Planner::new(
         PlannerConfig::default(),
@@ -85,7 +90,8 @@ fn charged_capacitor_keeps_the_plan_empty_one_does_not() {
         160.0,
         300.0,
         12.0,
-    );
+    )
+    .with_attitude_lag(airframe.attitude_time_constant_s);
     let mut power = PowerSystemConfig::default();
     power.fuel_cell.initial_power_w = 30.0;
     let mut bus = PowerBus::new(&power).unwrap();
@@ -96,6 +102,7 @@ fn charged_capacitor_keeps_the_plan_empty_one_does_not() {
         t_s: 0.0,
         position: Vec3::new(0.0, 0.0, 12.0),
         velocity: Vec3::new(5.0, 0.0, 0.0),
+        acceleration: Vec3::ZERO,
         route_arc_m: 0.0,
         tracks: &tracks,
         bus: bus.state(0.01),
@@ -104,29 +111,33 @@ fn charged_capacitor_keeps_the_plan_empty_one_does_not() {
     let predictor = PhysicsPredictor::new(model);
     let plan = planner.plan(&input, Some(&predictor), &strategy);
     assert_eq!(plan.kind, PlanKind::Avoid, "{:?}", plan.mode);
-    let planned = plan
+    let at_knots = plan
         .knots
         .iter()
         .map(|k| margin(k.position, k.t_s))
         .fold(f64::INFINITY, f64::min);
-    let planned_continuous = (0..300)
+    let along = (0..300)
         .filter_map(|k| {
             let t = f64::from(k) * 0.01;
             aeps_sim::uav::sample_trajectory(&plan.knots, t).map(|r| margin(r.position, t))
         })
         .fold(f64::INFINITY, f64::min);
-    println!(
-        "planned clearance at knots {planned:.3}, along the reference {planned_continuous:.3}"
-    );
+    (plan, at_knots, along)
+}
+
+#[test]
+fn charged_capacitor_keeps_the_plan_empty_one_does_not() {
+    let (plan, at_knots, planned) = canonical_plan();
     let peak_planned = plan.predicted.iter().map(|e| e.mean_w).fold(0.0, f64::max);
     assert!(
         peak_planned > 160.0,
         "the canonical plan must need the capacitor (peak {peak_planned} W)"
     );
-    let (charged, peak_c) = fly(&plan.knots, 1.0);
-    let (empty, peak_e) = fly(&plan.knots, 0.0);
+    let airframe = AirframeConfig::default();
+    let (charged, peak_c) = fly(&plan.knots, 1.0, airframe);
+    let (empty, peak_e) = fly(&plan.knots, 0.0, airframe);
     println!(
-        "mode {:?}: planned clearance {planned:.2} m, predicted peak {peak_planned:.0} W; flown with capacitor full {charged:.2} m (peak {peak_c:.0} W), empty {empty:.2} m (peak {peak_e:.0} W)",
+        "mode {:?}: planned clearance {at_knots:.3} m at the knots, {planned:.3} m along the reference, predicted peak {peak_planned:.0} W; flown with capacitor full {charged:.3} m (peak {peak_c:.0} W), empty {empty:.3} m (peak {peak_e:.0} W)",
         plan.mode
     );
     assert!(
@@ -134,16 +145,41 @@ fn charged_capacitor_keeps_the_plan_empty_one_does_not() {
         "the charged flight must use the capacitor (peak {peak_c} W)"
     );
     assert!(
-        charged > empty,
-        "charged {charged} m vs empty {empty} m: the capacitor must buy clearance"
+        charged >= planned,
+        "charged: flown {charged} m, planned {planned} m: the charged flight must keep the plan's clearance"
     );
     assert!(
-        empty < plan.mode.clearance_m,
-        "empty: flown {empty} m should fall short of the mode's {} m",
-        plan.mode.clearance_m
+        empty < planned,
+        "empty: flown {empty} m should fall short of the planned {planned} m"
     );
     assert!(
         peak_e <= 160.0 + 1e-6,
         "without the capacitor the bus cannot exceed P_max"
+    );
+}
+
+#[test]
+fn without_the_attitude_lead_the_charged_flight_falls_short() {
+    let (plan, _, planned) = canonical_plan();
+    let plain = AirframeConfig {
+        lag_compensation: false,
+        ..AirframeConfig::default()
+    };
+    let (charged, _) = fly(&plan.knots, 1.0, plain);
+    let lag_free = AirframeConfig {
+        attitude_time_constant_s: 0.0,
+        ..plain
+    };
+    let (ideal, _) = fly(&plan.knots, 1.0, lag_free);
+    println!(
+        "planned {planned:.3} m; charged without the lead {charged:.3} m, with no lag at all {ideal:.3} m"
+    );
+    assert!(
+        charged < planned,
+        "the plain 0.1 s lag should cost clearance: {charged} m vs {planned} m"
+    );
+    assert!(
+        ideal >= planned,
+        "a lag-free airframe keeps the plan: {ideal} m vs {planned} m"
     );
 }

@@ -42,6 +42,7 @@ fn plan_against(track: ObstacleTrack, max_iter: u32) -> aeps_sim::planner::Plan 
         t_s: 0.0,
         position: Vec3::new(0.0, 0.0, 12.0),
         velocity: Vec3::new(5.0, 0.0, 0.0),
+        acceleration: Vec3::ZERO,
         route_arc_m: 0.0,
         tracks: &tracks,
         bus: bus.state(0.01),
