@@ -1,12 +1,21 @@
 //! One bus + strategy step, a power-motion query and a prediction allocate nothing
-//! on the heap (counted with a global counting allocator).
+//! on the heap (counted with a global counting allocator, on the test's own thread
+//! only: the test harness's other threads may allocate meanwhile).
 
 use aeps_core::prelude::*;
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::cell::Cell;
 
 struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+
+thread_local! {
+    // Const-initialized and without a destructor, so the allocator may use it.
+    static ALLOCS: Cell<usize> = const { Cell::new(0) };
+}
+
+fn allocs() -> usize {
+    ALLOCS.with(Cell::get)
+}
 
 // SAFETY: defers to the system allocator and only counts calls.
 #[allow(
@@ -15,7 +24,7 @@ static ALLOCS: AtomicUsize = AtomicUsize::new(0);
 )]
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
         // SAFETY: same contract as the caller's.
         unsafe { System.alloc(l) }
     }
@@ -40,7 +49,7 @@ fn step_path_does_not_allocate() {
     }; 40];
     let mut out = [PowerEstimate::default(); 40];
     let times: [f64; 40] = core::array::from_fn(|i| i as f64 * 0.1);
-    let before = ALLOCS.load(Ordering::SeqCst);
+    let before = allocs();
     let mut sink = 0.0;
     for k in 0..1000 {
         let load = 80.0 + f64::from(k % 300);
@@ -61,7 +70,7 @@ fn step_path_does_not_allocate() {
             + pm.max_acceleration(s.to_load_w, &FlightState::hover(), Vec3::X)
                 .unwrap_or(0.0);
     }
-    let after = ALLOCS.load(Ordering::SeqCst);
+    let after = allocs();
     assert!(sink.is_finite());
     assert_eq!(
         after - before,

@@ -290,8 +290,7 @@ impl Mission {
             p_max,
             sc.power.ultracapacitor.max_power_w,
             sc.route.altitude_m,
-        )
-        .with_attitude_lag(sc.airframe.attitude_time_constant_s);
+        );
         let mut lidar = Lidar::new(sc.lidar.clone())?;
         let mut tracker = Tracker::new(TrackerConfig::default())?;
         let mut encounters = EncounterCounter::new();
@@ -333,9 +332,6 @@ impl Mission {
         let mut steps_done = 0u64;
         let mut times: Vec<f64> = Vec::new();
         let mut depleted_s = 0.0;
-        // The airframe's acceleration (thrust and aerodynamic force over mass, less
-        // gravity) in the last step: where the next plan starts.
-        let mut accel_now = Vec3::ZERO;
 
         for step in 0..max_steps {
             t = step as f64 * dt;
@@ -393,7 +389,11 @@ impl Mission {
                     t_s: t,
                     position: p,
                     velocity: v,
-                    acceleration: accel_now,
+                    // The feedforward being flown: plans stay continuous.
+                    acceleration: plan
+                        .as_ref()
+                        .and_then(|c| crate::uav::sample_trajectory(&c.knots, t))
+                        .map_or(Vec3::ZERO, |r| r.acceleration),
                     route_arc_m: arc,
                     tracks: &tracks,
                     bus: st,
@@ -485,7 +485,6 @@ impl Mission {
                 break;
             }
             world.set_uav_force(h, force.to_array())?;
-            accel_now = force / uav.mass_kg() - Vec3::Z * aeps_core::G;
             let yaw = if v.horizontal_norm() > 0.5 {
                 v.y.atan2(v.x)
             } else {

@@ -236,21 +236,20 @@ impl ObstacleTrack {
 /// Make a geometric plan dynamically feasible for an acceleration limit: fly its
 /// reference (the curve the controller samples, [`sample_trajectory`]) with a
 /// critically damped tracking law (natural frequency [`GOVERNOR_OMEGA`], acceleration
-/// feedforward) whose acceleration is saturated at `a_max`, and keep the state at the
-/// knots.
+/// feedforward) whose acceleration is saturated at `a_max`, integrated in
+/// [`GOVERNOR_SUBSTEPS`] exact constant-acceleration sub-steps per knot interval, and
+/// keep the flown state at the knots: each knot takes the position and velocity
+/// reached and the acceleration held over the sub-step before it.
 ///
-/// The flown acceleration starts at `a0` (the UAV's, clamped to `a_max`) and follows
-/// the saturated law with the first-order lag `lag_s` (the airframe's attitude time
-/// constant; 0 follows it at once), integrated exactly in [`GOVERNOR_SUBSTEPS`]
-/// sub-steps per knot interval with the law held over each. So the plan is
-/// continuous in acceleration from the UAV's present one: it never asks a lagging
-/// thrust axis for a step. Where the geometric plan asks for no more than `a_max`
-/// the result follows it closely; where it asks for more (a route corner, a start
-/// velocity far from the plan's, a speed step) it rounds the corner as the UAV would
-/// have to. Every knot's acceleration norm is at most `a_max` afterwards (the lagged
-/// acceleration is a convex combination of bounded ones), and so is the controller's
-/// reference between knots, which interpolates it linearly.
-pub fn govern(knots: &mut [Knot], a_max: f64, a0: Vec3, lag_s: f64) {
+/// Knot 0 keeps its position and velocity and takes the acceleration `a0` (the
+/// UAV's, clamped to `a_max`), so a plan is continuous in acceleration with the one
+/// flown before it: the controller's reference ramps from `a0` over the first
+/// interval instead of stepping. Where the geometric plan asks for no more than
+/// `a_max` the result follows it closely; where it asks for more (a route corner, a
+/// start velocity far from the plan's, a speed step) it rounds the corner as the UAV
+/// would have to. Every knot's acceleration norm is at most `a_max` afterwards, and so
+/// is the controller's reference between knots, which interpolates it linearly.
+pub fn govern(knots: &mut [Knot], a_max: f64, a0: Vec3) {
     let a_max = if a_max.is_finite() {
         a_max.max(0.0)
     } else {
@@ -280,30 +279,15 @@ pub fn govern(knots: &mut [Knot], a_max: f64, a0: Vec3, lag_s: f64) {
             clamp(r.acceleration + (r.position - p) * w2 + (r.velocity - v) * w2z)
         })
     };
-    let tau = if lag_s.is_finite() {
-        lag_s.max(0.0)
-    } else {
-        0.0
-    };
     let (mut p, mut v, mut a) = (reference[0].position, reference[0].velocity, a0);
     knots[0].acceleration = a0;
     for k in 1..knots.len() {
         let (t0, t1) = (reference[k - 1].t_s, reference[k].t_s);
         let h = (t1 - t0) / GOVERNOR_SUBSTEPS as f64;
         for i in 0..GOVERNOR_SUBSTEPS {
-            let target = law(t0 + i as f64 * h, p, v);
-            if tau > 0.0 {
-                // a(s) = target + (a - target) e^(-s/tau), integrated exactly.
-                let e = (-h / tau).exp();
-                let d = a - target;
-                p += v * h + target * (0.5 * h * h) + d * (tau * (h - tau * (1.0 - e)));
-                v += target * h + d * (tau * (1.0 - e));
-                a = target + d * e;
-            } else {
-                p += v * h + target * (0.5 * h * h);
-                v += target * h;
-                a = target;
-            }
+            a = law(t0 + i as f64 * h, p, v);
+            p += v * h + a * (0.5 * h * h);
+            v += a * h;
         }
         knots[k] = Knot {
             t_s: t1,
@@ -509,9 +493,10 @@ pub struct PlanInput<'a> {
     pub position: Vec3,
     /// UAV velocity.
     pub velocity: Vec3,
-    /// UAV acceleration now (m/s^2, gravity excluded): every plan starts from it, so
-    /// the reference the controller follows is continuous in acceleration (an
-    /// airframe whose thrust axis lags cannot jump to a new acceleration).
+    /// The acceleration the UAV is flying now (m/s^2, gravity excluded; the mission
+    /// passes the current plan's reference acceleration, the controller's
+    /// feedforward): every plan starts from it, so the reference stays continuous in
+    /// acceleration across replans (a thrust axis that lags cannot step).
     pub acceleration: Vec3,
     /// Arc length already flown along the route (m).
     pub route_arc_m: f64,
@@ -534,7 +519,6 @@ pub struct Planner {
     a_normal: f64,
     a_bus: f64,
     altitude_m: f64,
-    attitude_lag_s: f64,
     est: Vec<PowerEstimate>,
     times: Vec<f64>,
     offset: f64,
@@ -612,23 +596,7 @@ impl Planner {
             offset: 0.0,
             side: Vec3::Y,
             smoother: smoother_for(&cfg, &SmootherConfig::default()).ok(),
-            attitude_lag_s: 0.0,
         }
-    }
-
-    /// Plan for an airframe whose acceleration follows a command with the
-    /// first-order lag `lag_s` (its attitude time constant,
-    /// [`crate::uav::AirframeConfig::attitude_time_constant_s`]): plans then start
-    /// from the UAV's acceleration and change it no faster than that ([`govern`]).
-    /// Default 0 (an instant response). Negative or non-finite values are taken as 0.
-    #[must_use]
-    pub fn with_attitude_lag(mut self, lag_s: f64) -> Self {
-        self.attitude_lag_s = if lag_s.is_finite() {
-            lag_s.max(0.0)
-        } else {
-            0.0
-        };
-        self
     }
 
     /// Use the smoother's interior-point settings of `settings` (its horizon and knot
@@ -772,7 +740,7 @@ impl Planner {
         if n > 1 {
             knots[0].acceleration = (knots[1].velocity - knots[0].velocity) / dt;
         }
-        govern(&mut knots, accel, inp.acceleration, self.attitude_lag_s);
+        govern(&mut knots, accel, inp.acceleration);
         knots
     }
 
@@ -1111,7 +1079,7 @@ mod tests {
         };
         let r = reference(f, 40, 0.1);
         let mut g = r.clone();
-        govern(&mut g, 10.0, r[0].acceleration, 0.0);
+        govern(&mut g, 10.0, r[0].acceleration);
         let worst = r
             .iter()
             .zip(&g)
@@ -1132,7 +1100,7 @@ mod tests {
         };
         let mut c = reference(corner, 40, 0.1);
         assert!(accel_excess(&c, 6.0) > 1.0);
-        govern(&mut c, 6.0, Vec3::ZERO, 0.0);
+        govern(&mut c, 6.0, Vec3::ZERO);
         assert!(accel_excess(&c, 6.0) < 1e-12);
         let end = c.last().unwrap();
         println!("corner: end {:?} vs {:?}", end.position, corner(3.9));
@@ -1140,5 +1108,25 @@ mod tests {
             end.position.distance(corner(3.9)) < 0.5,
             "settles back onto the route"
         );
+    }
+
+    #[test]
+    fn govern_starts_from_the_given_acceleration_within_the_limit() {
+        let f = |t: f64| Vec3::new(5.0 * t, 0.0, 10.0);
+        let mut g = reference(f, 20, 0.25);
+        let a0 = Vec3::new(0.0, 3.0, 0.0);
+        govern(&mut g, 6.0, a0);
+        assert_eq!(g[0].acceleration, a0);
+        assert_eq!(g[0].position, f(0.0));
+        // The reference ramps from a0 instead of stepping to the plan's (zero).
+        let mid = sample_trajectory(&g, 0.125).unwrap().acceleration;
+        assert!(mid.y > 0.5 && mid.y < 3.0, "{mid:?}");
+        let mut h = reference(f, 20, 0.25);
+        govern(&mut h, 6.0, Vec3::new(20.0, 0.0, 0.0));
+        assert!((h[0].acceleration.norm() - 6.0).abs() < 1e-12, "clamped");
+        assert!(accel_excess(&h, 6.0) < 1e-12);
+        let mut nan = reference(f, 20, 0.25);
+        govern(&mut nan, 6.0, Vec3::new(f64::NAN, 0.0, 0.0));
+        assert_eq!(nan[0].acceleration, Vec3::ZERO, "non-finite taken as zero");
     }
 }

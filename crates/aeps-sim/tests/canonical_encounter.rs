@@ -6,10 +6,11 @@
 //! does not keep it. The outcome follows from the power physics, not from a flag.
 //!
 //! Two things make the contract hold for an airframe whose thrust axis lags by
-//! 0.1 s: the plan starts from the UAV's acceleration and changes it no faster than
-//! the lag allows (`Planner::with_attitude_lag`), and the controller leads its
-//! attitude setpoint by the lag (`AirframeConfig::lag_compensation`). The second test
-//! shows the contract failing without the lead.
+//! 0.1 s: the plan starts from the UAV's acceleration (`PlanInput::acceleration`), so
+//! it never asks for a step in thrust direction, and the controller leads its
+//! attitude setpoint by the lag along the plan's jerk
+//! (`AirframeConfig::lag_compensation`). The second test shows the contract failing
+//! without the lead.
 
 use aeps_core::G;
 use aeps_core::Vec3;
@@ -90,8 +91,7 @@ fn canonical_plan() -> (Plan, f64, f64) {
         160.0,
         300.0,
         12.0,
-    )
-    .with_attitude_lag(airframe.attitude_time_constant_s);
+    );
     let mut power = PowerSystemConfig::default();
     power.fuel_cell.initial_power_w = 30.0;
     let mut bus = PowerBus::new(&power).unwrap();
