@@ -11,19 +11,21 @@
 //!
 //! The attitude plant is the first-order lag `axis' = (s - axis) / tau` towards the
 //! direction setpoint `s`. A controller that commanded `s = d`, the direction of the
-//! thrust it wants, would always trail a turning `d` by about `tau` (at 0.1 s and a
-//! 5 m/s sidestep that costs decimetres of clearance). The controller knows its
-//! airframe, so it commands the lead `s = d + tau d'` instead, with `d'` the rate of
-//! the thrust direction that the reference's jerk implies
-//! (`d' = (m j - (m j . d) d) / |T|`). Then the direction error `e = d - axis` obeys
-//! `e' = -e / tau`: it decays with the plant's own time constant and a smooth
-//! reference is flown without lag. Only the planned jerk enters the lead (never the
-//! feedback terms, which would amplify noise), and the setpoint obeys the tilt limit.
-//! [`AirframeConfig::lag_compensation`] switches it off to fly the plain lag. The electrical power of the thrust is the load
-//! the bus is asked for; if the bus delivers less, the thrust is what the delivered
-//! power buys. Gravity, the thrust, and the aerodynamic body force of the power model
-//! (drag and fuselage lift, from the air-relative velocity, so wind acts through it)
-//! drive the rapier body.
+//! thrust `T = m a + b(v)` it wants, would always trail a turning `d` by about `tau`
+//! (at 0.1 s and a 5 m/s sidestep that costs decimetres of clearance). The
+//! controller knows its airframe, so it commands the lead `s = d + tau d'` instead,
+//! with `d' = (T' - (T' . d) d) / |T|` and `T' = m j + b'`: `j` is the jerk of the
+//! planned reference and `b'` the change of the aerodynamic force as the velocity
+//! follows the commanded acceleration. Then the direction error `e = d - axis` obeys
+//! `e' = -e / tau`: it decays with the plant's own time constant, and a smooth
+//! reference is flown without lag. No derivative of the feedback terms enters the
+//! lead (it would amplify noise), and the setpoint obeys the tilt limit.
+//! [`AirframeConfig::lag_compensation`] switches the lead off to fly the plain lag.
+//!
+//! The electrical power of the thrust is the load the bus is asked for; if the bus
+//! delivers less, the thrust is what the delivered power buys. Gravity, the thrust,
+//! and the aerodynamic body force of the power model (drag and fuselage lift, from
+//! the air-relative velocity, so wind acts through it) drive the rapier body.
 
 use crate::telemetry::BindingLimit;
 use aeps_core::G;
@@ -272,17 +274,17 @@ impl UavModel {
         }
         let dir = t_des.normalized().unwrap_or(Vec3::Z);
         let tau = self.cfg.attitude_time_constant_s;
-        let setpoint = if self.cfg.lag_compensation && tau > 0.0 && jerk.is_finite() {
-            // d' = (m j - (m j . d) d) / |T|, the lead s = d + tau d' within the tilt
-            // limit (see the module docs).
-            // T = m a + b(v): the thrust turns with the jerk and with the change of
-            // the aerodynamic force as the velocity follows the commanded acceleration.
+        let lead = self.cfg.lag_compensation && tau > 0.0 && dt_s > 0.0 && jerk.is_finite();
+        let setpoint = if lead {
+            // The lead s = d + tau d' within the tilt limit, d' from T' = m j + b'
+            // (see the module docs). |T| is floored at 0.2 m g so that a near-zero
+            // thrust cannot blow the lead up.
             let ahead = FlightState {
                 velocity: velocity + accel * dt_s,
                 ..state
             };
             let t_dot = jerk * m + (pm.base_thrust_n(&ahead) - b) / dt_s;
-            let d_rate = (t_dot - dir * t_dot.dot(dir)) / t_des.norm();
+            let d_rate = (t_dot - dir * t_dot.dot(dir)) / t_des.norm().max(0.2 * m * G);
             let s = dir + d_rate * tau;
             let h = s.horizontal_norm();
             let s = if s.z > 0.0 && h <= tan_max * s.z {
