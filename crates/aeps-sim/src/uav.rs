@@ -397,11 +397,7 @@ pub fn sample_trajectory(knots: &[Knot], t_s: f64) -> Option<Knot> {
             acceleration: Vec3::ZERO,
         });
     }
-    let k = knots
-        .partition_point(|k| k.t_s <= t_s)
-        .saturating_sub(1)
-        .min(knots.len() - 2);
-    let (a, b) = (&knots[k], &knots[k + 1]);
+    let (a, b) = interval_at(knots, t_s)?;
     let h = b.t_s - a.t_s;
     if h <= 0.0 {
         return Some(*b);
@@ -437,20 +433,24 @@ pub fn sample_jerk(knots: &[Knot], t_s: f64) -> Vec3 {
     let (Some(first), Some(last)) = (knots.first(), knots.last()) else {
         return Vec3::ZERO;
     };
-    if knots.len() < 2 || t_s < first.t_s || t_s >= last.t_s {
+    if t_s < first.t_s || t_s >= last.t_s {
         return Vec3::ZERO;
     }
+    match interval_at(knots, t_s) {
+        Some((a, b)) if b.t_s > a.t_s => (b.acceleration - a.acceleration) / (b.t_s - a.t_s),
+        _ => Vec3::ZERO,
+    }
+}
+
+/// The knot interval `[knots[k], knots[k + 1]]` that holds `t_s` (the first or last
+/// interval outside the plan's span); None for fewer than two knots.
+fn interval_at(knots: &[Knot], t_s: f64) -> Option<(&Knot, &Knot)> {
+    let last = knots.len().checked_sub(2)?;
     let k = knots
         .partition_point(|k| k.t_s <= t_s)
         .saturating_sub(1)
-        .min(knots.len() - 2);
-    let (a, b) = (&knots[k], &knots[k + 1]);
-    let h = b.t_s - a.t_s;
-    if h > 0.0 {
-        (b.acceleration - a.acceleration) / h
-    } else {
-        Vec3::ZERO
-    }
+        .min(last);
+    Some((&knots[k], &knots[k + 1]))
 }
 
 #[cfg(test)]
