@@ -70,6 +70,30 @@ impl PredictorArg {
     }
 }
 
+/// The predictor, ablation and logging options that `run` and `sweep` share.
+#[derive(clap::Args)]
+struct FlightArgs {
+    /// Predictor of the AEPS case.
+    #[arg(long, value_enum, default_value_t = PredictorArg::Bnn)]
+    predictor: PredictorArg,
+    /// Model file for --predictor bnn|gnn (default: the shipped models/bnn.json or models/gnn.json).
+    #[arg(long)]
+    model: Option<PathBuf>,
+    /// AEPS ablation.
+    #[arg(long, value_enum, default_value_t = AblationArg::None)]
+    ablation: AblationArg,
+    /// Do not write MCAP logs.
+    #[arg(long)]
+    no_mcap: bool,
+}
+
+impl FlightArgs {
+    /// The model file of the chosen predictor (None for physics).
+    fn model_file(&self) -> Option<PathBuf> {
+        self.predictor.model_file(self.model.clone())
+    }
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Fly paired normal vs AEPS missions and print the comparison.
@@ -98,18 +122,8 @@ enum Command {
         /// Which cases to fly.
         #[arg(long, value_enum, default_value_t = CaseArg::Both)]
         case: CaseArg,
-        /// Predictor of the AEPS case.
-        #[arg(long, value_enum, default_value_t = PredictorArg::Bnn)]
-        predictor: PredictorArg,
-        /// Model file for --predictor bnn|gnn (default: the shipped models/bnn.json or models/gnn.json).
-        #[arg(long)]
-        model: Option<PathBuf>,
-        /// AEPS ablation.
-        #[arg(long, value_enum, default_value_t = AblationArg::None)]
-        ablation: AblationArg,
-        /// Do not write MCAP logs.
-        #[arg(long)]
-        no_mcap: bool,
+        #[command(flatten)]
+        flight: FlightArgs,
         /// Run only shard K of N (trial i belongs to shard i mod N + 1), e.g. 2/4.
         #[arg(long)]
         shard: Option<String>,
@@ -192,18 +206,8 @@ enum Command {
         /// Sweep folder (default runs/sweep-<scenario name>).
         #[arg(long)]
         out: Option<PathBuf>,
-        /// Predictor of the AEPS case.
-        #[arg(long, value_enum, default_value_t = PredictorArg::Bnn)]
-        predictor: PredictorArg,
-        /// Model file for --predictor bnn|gnn (default: the shipped models/bnn.json or models/gnn.json).
-        #[arg(long)]
-        model: Option<PathBuf>,
-        /// AEPS ablation.
-        #[arg(long, value_enum, default_value_t = AblationArg::None)]
-        ablation: AblationArg,
-        /// Do not write MCAP logs.
-        #[arg(long)]
-        no_mcap: bool,
+        #[command(flatten)]
+        flight: FlightArgs,
         /// Worker threads of each run (default: all cores; with --emit: CPUs per array task, default 1).
         #[arg(long)]
         threads: Option<usize>,
@@ -425,10 +429,7 @@ fn main() -> ExitCode {
             threads,
             out,
             case,
-            predictor,
-            model,
-            ablation,
-            no_mcap,
+            flight,
             shard,
             force,
             json,
@@ -469,12 +470,12 @@ fn main() -> ExitCode {
                     CaseArg::Normal => vec![Case::Normal],
                     CaseArg::Aeps => vec![Case::Aeps],
                 },
-                ablation: ablation.into(),
-                mcap: !no_mcap,
+                ablation: flight.ablation.into(),
+                mcap: !flight.no_mcap,
                 shard,
                 force,
                 progress: std::io::stderr().is_terminal(),
-                model: predictor.model_file(model),
+                model: flight.model_file(),
             };
             if let Some(m) = &opts.model
                 && !m.exists()
@@ -543,10 +544,7 @@ fn main() -> ExitCode {
             set,
             trials,
             out,
-            predictor,
-            model,
-            ablation,
-            no_mcap,
+            flight,
             threads,
             shards,
             emit,
@@ -578,9 +576,9 @@ fn main() -> ExitCode {
                     Some(_) => threads.unwrap_or(1).clamp(1, 1024),
                     None => thread_count(threads),
                 },
-                ablation: ablation.into(),
-                mcap: !no_mcap,
-                model: predictor.model_file(model),
+                ablation: flight.ablation.into(),
+                mcap: !flight.no_mcap,
+                model: flight.model_file(),
                 force,
                 progress: std::io::stderr().is_terminal(),
             };
