@@ -15,6 +15,11 @@
 //! sidestep, acceleration and speed cones, a minimum altitude, one half-space per
 //! knot; no minimum-speed or maximum-altitude rows).
 //!
+//! Every row runs the default method (the structured Riccati solver, falling back
+//! to Clarabel when it does not converge) and is repeated with Clarabel alone
+//! (`clarabel` rows) for comparison; the structured rows print how many solves
+//! fell back.
+//!
 //! Run: `cargo bench -p aeps-sim --bench smoother`
 
 use std::hint::black_box;
@@ -24,7 +29,8 @@ use aeps_core::Vec3;
 use aeps_core::predictor::Knot;
 use aeps_sim::planner::{AvoidanceMode, ObstacleTrack, avoidance_problem};
 use aeps_sim::smoother::{
-    Smoother, SmootherConfig, SmootherProblem, SmootherStatus, fallback_brake_and_climb,
+    Smoother, SmootherConfig, SmootherMethod, SmootherProblem, SmootherStatus,
+    fallback_brake_and_climb,
 };
 use criterion::Criterion;
 
@@ -174,6 +180,7 @@ struct Stats {
     p99: Duration,
     mean_iterations: f64,
     solved: usize,
+    fell_back: usize,
     total: usize,
 }
 
@@ -182,7 +189,7 @@ fn measure(cfg: &SmootherConfig, count: usize, fresh: bool, planner_shaped: bool
     let mut smoother = Smoother::new(cfg).unwrap();
     let mut planner = Replanner::new(cfg, planner_shaped);
     let mut times = Vec::with_capacity(count);
-    let (mut iterations, mut solved) = (0u64, 0);
+    let (mut iterations, mut solved, mut fell_back) = (0u64, 0, 0);
     for _ in 0..count {
         let problem = planner.problem();
         if fresh {
@@ -193,6 +200,9 @@ fn measure(cfg: &SmootherConfig, count: usize, fresh: bool, planner_shaped: bool
         times.push(t.elapsed());
         iterations += u64::from(sol.iterations);
         solved += usize::from(sol.status == SmootherStatus::Solved);
+        fell_back += usize::from(
+            cfg.method == SmootherMethod::Structured && sol.method == SmootherMethod::Clarabel,
+        );
         planner.advance(&sol.knots);
     }
     times.sort();
@@ -201,37 +211,51 @@ fn measure(cfg: &SmootherConfig, count: usize, fresh: bool, planner_shaped: bool
         p99: times[(count * 99) / 100],
         mean_iterations: iterations as f64 / count as f64,
         solved,
+        fell_back,
         total: count,
     }
 }
 
 fn bench_replan(c: &mut Criterion) {
     for n in HORIZONS {
-        let cfg = SmootherConfig {
+        let structured = SmootherConfig {
             knots: n,
             ..SmootherConfig::default()
         };
-        for (label, fresh, shaped) in [
-            ("reused", false, false),
-            ("fresh", true, false),
-            ("planner", false, true),
+        let clarabel = SmootherConfig {
+            method: SmootherMethod::Clarabel,
+            ..structured.clone()
+        };
+        for (label, cfg, fresh, shaped) in [
+            ("reused", &structured, false, false),
+            ("fresh", &structured, true, false),
+            ("planner", &structured, false, true),
+            ("clarabel reused", &clarabel, false, false),
+            ("clarabel fresh", &clarabel, true, false),
+            ("clarabel planner", &clarabel, false, true),
         ] {
-            let s = measure(&cfg, 1000, fresh, shaped);
+            let s = measure(cfg, 1000, fresh, shaped);
             println!(
-                "smoother N={n:2} {label:7}: median {:7.1} us, p99 {:7.1} us, \
-                 {:.1} iterations, {}/{} solved",
+                "smoother N={n:2} {label:16}: median {:7.1} us, p99 {:7.1} us, \
+                 {:.1} iterations, {}/{} solved, {} fell back",
                 s.median.as_secs_f64() * 1e6,
                 s.p99.as_secs_f64() * 1e6,
                 s.mean_iterations,
                 s.solved,
-                s.total
+                s.total,
+                s.fell_back
             );
         }
         let mut group = c.benchmark_group(format!("smoother_replan_n{n}"));
-        for (label, shaped) in [("reused", false), ("planner", true)] {
+        for (label, cfg, shaped) in [
+            ("reused", &structured, false),
+            ("planner", &structured, true),
+            ("clarabel_reused", &clarabel, false),
+            ("clarabel_planner", &clarabel, true),
+        ] {
             group.bench_function(label, |b| {
-                let mut smoother = Smoother::new(&cfg).unwrap();
-                let mut planner = Replanner::new(&cfg, shaped);
+                let mut smoother = Smoother::new(cfg).unwrap();
+                let mut planner = Replanner::new(cfg, shaped);
                 b.iter_custom(|iters| {
                     let mut total = Duration::ZERO;
                     for _ in 0..iters {

@@ -61,6 +61,8 @@
 //! Time is passed in (the start knot's `t_s`); the solver's wall-clock time is never
 //! reported, so outputs are deterministic.
 
+mod structured;
+
 use aeps_core::Vec3;
 use aeps_core::predictor::Knot;
 use clarabel::algebra::CscMatrix;
@@ -153,7 +155,8 @@ pub struct SmootherConfig {
     /// Weight of the soft terminal velocity target (objective per (m/s)^2).
     /// Default 10.0.
     pub terminal_velocity_weight: f64,
-    /// Interior-point iteration limit. Default 50.
+    /// Interior-point iteration limit, of each solver when the structured one falls
+    /// back to Clarabel. Default 50.
     pub max_iter: u32,
     /// Absolute and relative duality-gap tolerance. Default 1e-8.
     pub tol_gap: f64,
@@ -180,6 +183,24 @@ pub struct SmootherConfig {
     /// this (SI units of the constraint), otherwise as
     /// [`SmootherStatus::NumericalError`]. Default 1e-5.
     pub accept_violation: f64,
+    /// Which interior-point solver runs first. Default `structured`: the Riccati
+    /// solver of the module documentation, with Clarabel as the fallback for the
+    /// problems it does not take or does not converge on. `clarabel` uses Clarabel
+    /// alone.
+    pub method: SmootherMethod,
+}
+
+/// The interior-point solver of a solve ([`SmootherConfig::method`],
+/// [`SmootherSolution::method`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SmootherMethod {
+    /// The structure-exploiting solver: a Mehrotra predictor-corrector whose Newton
+    /// systems are solved by a Riccati recursion over the knots.
+    #[default]
+    Structured,
+    /// Clarabel's general conic solver on the sparse formulation.
+    Clarabel,
 }
 
 impl Default for SmootherConfig {
@@ -198,6 +219,7 @@ impl Default for SmootherConfig {
             max_step_fraction: 0.99,
             iterative_refinement: false,
             accept_violation: 1e-5,
+            method: SmootherMethod::Structured,
         }
     }
 }
@@ -806,12 +828,16 @@ pub struct SmootherSolution {
     /// `Solved` or `MaxIterations` (then the last iterate, which may violate
     /// constraints: see `max_violation`); empty otherwise.
     pub knots: Vec<Knot>,
-    /// Interior-point iterations used.
+    /// Interior-point iterations used, those of both solvers when the structured
+    /// one fell back to Clarabel.
     pub iterations: u32,
     /// Objective `J` on `knots` (NaN when `knots` is empty).
     pub objective: f64,
     /// [`SmootherProblem::max_violation`] of `knots` (infinite when empty).
     pub max_violation: f64,
+    /// The solver whose result this is: `Clarabel` when the structured solver was
+    /// not configured, did not take the problem or did not converge on it.
+    pub method: SmootherMethod,
 }
 
 /// Decision-vector index of field `f` (`FP` position, `FA` acceleration), component
@@ -1191,6 +1217,7 @@ pub struct Smoother {
     settings: DefaultSettings<f64>,
     ws: Workspace,
     cached: Option<Cached>,
+    structured: structured::Solver,
 }
 
 impl std::fmt::Debug for Smoother {
@@ -1213,6 +1240,7 @@ impl Smoother {
             settings: config.solver_settings(),
             ws: Workspace::default(),
             cached: None,
+            structured: structured::Solver::default(),
         })
     }
 
@@ -1225,6 +1253,34 @@ impl Smoother {
     /// [`SmootherStatus`]. The solver is reused when the problem has the structure
     /// of the previous one (see the module documentation).
     pub fn solve(&mut self, problem: &SmootherProblem) -> SmootherSolution {
+        let mut spent = 0;
+        if self.config.method == SmootherMethod::Structured && structured::applies(problem) {
+            let settings = structured::Settings {
+                max_iter: self.config.max_iter,
+                tol_gap: self.config.tol_gap,
+                tol_feas: self.config.tol_feas,
+                max_step_fraction: self.config.max_step_fraction,
+            };
+            let out = self.structured.solve(problem, &settings);
+            if out.converged {
+                return SmootherSolution {
+                    status: SmootherStatus::Solved,
+                    objective: problem.objective(&out.knots),
+                    max_violation: problem.max_violation(&out.knots),
+                    knots: out.knots,
+                    iterations: out.iterations,
+                    method: SmootherMethod::Structured,
+                };
+            }
+            spent = out.iterations;
+        }
+        let mut sol = self.solve_clarabel(problem);
+        sol.iterations += spent;
+        sol
+    }
+
+    /// [`Smoother::solve`] on Clarabel alone.
+    fn solve_clarabel(&mut self, problem: &SmootherProblem) -> SmootherSolution {
         self.ws.assemble(problem);
         let ws = &self.ws;
         let reused = match &mut self.cached {
@@ -1288,6 +1344,7 @@ impl Smoother {
             knots,
             iterations,
             max_violation,
+            method: SmootherMethod::Clarabel,
         }
     }
 }
@@ -1299,6 +1356,7 @@ fn failed(status: SmootherStatus, iterations: u32) -> SmootherSolution {
         iterations,
         objective: f64::NAN,
         max_violation: f64::INFINITY,
+        method: SmootherMethod::Clarabel,
     }
 }
 

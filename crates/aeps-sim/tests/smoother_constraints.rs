@@ -9,8 +9,8 @@
 use aeps_core::Vec3;
 use aeps_core::predictor::Knot;
 use aeps_sim::smoother::{
-    Smoother, SmootherConfig, SmootherError, SmootherProblem, SmootherProblemBuilder,
-    SmootherSolution, SmootherStatus, fallback_brake_and_climb,
+    Smoother, SmootherConfig, SmootherError, SmootherMethod, SmootherProblem,
+    SmootherProblemBuilder, SmootherSolution, SmootherStatus, fallback_brake_and_climb,
 };
 
 const G: f64 = 9.80665;
@@ -200,17 +200,26 @@ fn unreachable_terminal_state_is_infeasible() {
 
 #[test]
 fn tiny_iteration_budget_reports_max_iterations() {
-    let cfg = SmootherConfig {
-        max_iter: 2,
-        ..SmootherConfig::default()
-    };
-    let sol = solve(
-        &cfg,
-        &dodge(&cfg).accel_limit(3.0).max_speed(6.0).build().unwrap(),
-    );
-    assert_eq!(sol.status, SmootherStatus::MaxIterations);
-    assert_eq!(sol.iterations, 2);
-    assert_eq!(sol.knots.len(), cfg.knots + 1);
+    // Clarabel alone spends its budget; the structured solver spends its own and then
+    // falls back to Clarabel, which spends the same again.
+    for (method, iterations) in [
+        (SmootherMethod::Clarabel, 2),
+        (SmootherMethod::Structured, 4),
+    ] {
+        let cfg = SmootherConfig {
+            max_iter: 2,
+            method,
+            ..SmootherConfig::default()
+        };
+        let sol = solve(
+            &cfg,
+            &dodge(&cfg).accel_limit(3.0).max_speed(6.0).build().unwrap(),
+        );
+        assert_eq!(sol.status, SmootherStatus::MaxIterations, "{method:?}");
+        assert_eq!(sol.iterations, iterations, "{method:?}");
+        assert_eq!(sol.method, SmootherMethod::Clarabel, "{method:?}");
+        assert_eq!(sol.knots.len(), cfg.knots + 1);
+    }
 }
 
 #[test]

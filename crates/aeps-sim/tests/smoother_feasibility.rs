@@ -7,7 +7,8 @@
 use aeps_core::Vec3;
 use aeps_core::predictor::Knot;
 use aeps_sim::smoother::{
-    HalfSpace, Smoother, SmootherConfig, SmootherProblem, SmootherSolution, SmootherStatus,
+    HalfSpace, Smoother, SmootherConfig, SmootherMethod, SmootherProblem, SmootherSolution,
+    SmootherStatus,
 };
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -279,6 +280,66 @@ fn random_feasible_problems_satisfy_every_constraint() {
     assert!(
         total_active >= 20,
         "{total_active} active constraints in all"
+    );
+}
+
+/// The structured solver and Clarabel reach the same optimum on the random problems
+/// the structured one takes (those without a hard terminal velocity), and the
+/// structured one solves every one of them without falling back.
+#[test]
+fn structured_solver_matches_clarabel() {
+    let mut rng = ChaCha8Rng::seed_from_u64(0x5EED_0004);
+    let mut compared = 0;
+    let mut worst_objective: f64 = 0.0;
+    let mut worst_position: f64 = 0.0;
+    let mut active = 0;
+    for n in [20, 30, 40, 50, 60].into_iter().cycle().take(60) {
+        let case = random_case(&mut rng, n);
+        if case.terminal_velocity.is_some() {
+            continue;
+        }
+        let cfg = SmootherConfig {
+            knots: n,
+            ..SmootherConfig::default()
+        };
+        let fast = Smoother::new(&cfg).unwrap().solve(&case.problem);
+        let reference = Smoother::new(&SmootherConfig {
+            method: SmootherMethod::Clarabel,
+            ..cfg.clone()
+        })
+        .unwrap()
+        .solve(&case.problem);
+        assert_eq!(fast.status, SmootherStatus::Solved, "{fast:?}");
+        assert_eq!(fast.method, SmootherMethod::Structured, "it fell back");
+        assert_eq!(reference.status, SmootherStatus::Solved);
+        assert_eq!(reference.method, SmootherMethod::Clarabel);
+        active += check(&case, &fast);
+        assert!(
+            fast.max_violation <= TOL,
+            "violation {:e}",
+            fast.max_violation
+        );
+        let scale = 1.0 + reference.objective.abs();
+        let dj = (fast.objective - reference.objective).abs() / scale;
+        worst_objective = worst_objective.max(dj);
+        for (x, y) in fast.knots.iter().zip(&reference.knots) {
+            worst_position = worst_position.max((x.position - y.position).norm());
+        }
+        compared += 1;
+    }
+    println!(
+        "{compared} problems: objective differs by at most {worst_objective:e} relative, \
+         positions by {worst_position:e} m; {active} active constraints"
+    );
+    assert!(compared >= 20, "only {compared} problems compared");
+    assert!(active >= 40, "{active} active constraints");
+    assert!(
+        worst_objective <= 1e-6,
+        "objective differs by {worst_objective:e}"
+    );
+    assert!(
+        worst_position <= 1e-3,
+        "positions differ by {worst_position:e} m"
     );
 }
 
