@@ -1,5 +1,6 @@
 //! Minimum-jerk trajectory smoother for a multirotor: a second-order cone program
-//! solved by Clarabel.
+//! solved by a structure-exploiting interior-point method, with Clarabel as the
+//! reference and the fallback.
 //!
 //! # Model
 //!
@@ -31,7 +32,31 @@
 //! - half-spaces `n_i . p[k_i] >= d_i` (clearance from predicted obstacles);
 //! - altitude bounds `z_min <= p_z[k] <= z_max`.
 //!
-//! # Formulation
+//! # Solvers
+//!
+//! [`SmootherConfig::method`] picks the solver that runs first:
+//!
+//! - `structured` (the default): a Mehrotra predictor-corrector with
+//!   Nesterov-Todd scaling in the jerks, the states following by exact rollout. Every
+//!   constraint touches one knot's state, so each Newton system is a
+//!   linear-quadratic regulator problem, solved exactly by a Riccati recursion over
+//!   the knots (9 x 9 value matrices), with iterative refinement. Its cost is linear
+//!   in N; at N = 40 it takes about a fifth of Clarabel's time on the full-constraint
+//!   bench and a ninth on the planner's problem, in fewer iterations (see
+//!   docs/PERFORMANCE.md).
+//!   It does not handle the hard terminal equalities and does not certify
+//!   infeasibility; a problem with a terminal equality, or one it does not
+//!   converge on within `max_iter` iterations, goes to Clarabel.
+//! - `clarabel`: Clarabel alone, on the formulation below.
+//!
+//! Both solve the same problem to the same tolerances; [`SmootherSolution::method`]
+//! says which solver's result a solution is. On 29 random problems with every kind
+//! of constraint active the two optima differ by at most 6e-8 in objective
+//! (relative) and 0.11 mm in position; the test asserts 1e-6 and 1 mm, and that
+//! the structured solver never fell back
+//! (`cargo test -p aeps-sim --test smoother_feasibility -- --nocapture`).
+//!
+//! # Formulation (Clarabel)
 //!
 //! The jerk is eliminated (`j[k] = (a[k+1] - a[k]) / dt`) and so is the velocity:
 //! `dt v[k] = p[k+1] - p[k] - dt^2 (a[k]/3 + a[k+1]/6)` for `k < N` and
@@ -44,8 +69,8 @@
 //! and the speed bound use the velocity expressions above. The problem is sparse and
 //! banded, which Clarabel's sparse LDL factorization exploits.
 //!
-//! The sparsity pattern depends only on N, on which kinds of constraint are present
-//! and on the knots of the half-spaces and of the minimum-speed bound (waypoints and
+//! The Clarabel solver's sparsity pattern depends only on N, on which kinds of
+//! constraint are present and on the knots of the half-spaces and of the minimum-speed bound (waypoints and
 //! all values may change freely). A replan with the same structure as the previous
 //! one reuses the solver, its symbolic factorization and all its memory through
 //! Clarabel's data-update interface; to get that, give the half-spaces the same
@@ -162,7 +187,8 @@ pub struct SmootherConfig {
     pub tol_gap: f64,
     /// Primal and dual feasibility tolerance. Default 1e-8.
     pub tol_feas: f64,
-    /// Absolute and relative tolerance of infeasibility certificates. Default 1e-8.
+    /// Absolute and relative tolerance of Clarabel's infeasibility certificates.
+    /// Default 1e-8.
     pub tol_infeas: f64,
     /// Passes of Clarabel's Ruiz equilibration of the problem data (0 disables it).
     /// Default 1: on this problem one pass takes fewer interior-point iterations than
@@ -170,11 +196,12 @@ pub struct SmootherConfig {
     /// while none at all fails on some hard problems.
     pub equilibrate_iters: u32,
     /// Largest fraction of the step to the cone boundary an interior-point
-    /// iteration takes, in (0, 1). Default 0.99, Clarabel's own: 0.995 saves half an
-    /// iteration on N = 40 replans but stalled at the iteration limit on some
-    /// N = 20 replans of the bench.
+    /// iteration takes, in (0, 1), in both solvers. Default 0.99, Clarabel's own:
+    /// with Clarabel, 0.995 saved half an iteration on N = 40 replans but stalled at
+    /// the iteration limit on some N = 20 replans of the bench.
     pub max_step_fraction: f64,
-    /// Iterative refinement of each KKT solve. Default false: it doubles the cost of
+    /// Iterative refinement of each of Clarabel's KKT solves (the structured solver
+    /// always refines). Default false: it doubles the cost of
     /// an iteration and this well-scaled problem reaches violations of about 1e-7
     /// without it.
     pub iterative_refinement: bool,
@@ -1502,6 +1529,11 @@ mod tests {
         assert_eq!(c.dt_s, 0.05);
         assert_eq!(c.max_iter, SmootherConfig::default().max_iter);
         assert!(toml::from_str::<SmootherConfig>("knot = 20\n").is_err());
+        assert_eq!(c.method, SmootherMethod::Structured);
+        let c: SmootherConfig = toml::from_str("method = \"clarabel\"\n").unwrap();
+        assert_eq!(c.method, SmootherMethod::Clarabel);
+        let e = toml::from_str::<SmootherConfig>("method = \"qdldl\"\n").unwrap_err();
+        assert!(e.to_string().contains("structured"), "{e}");
     }
 
     #[test]
