@@ -319,7 +319,7 @@ pub fn summarize(
 }
 
 /// Columns of trials.csv.
-pub const CSV_COLUMNS: [&str; 44] = [
+pub const CSV_COLUMNS: [&str; 45] = [
     "trial",
     "seed",
     "case",
@@ -357,6 +357,7 @@ pub const CSV_COLUMNS: [&str; 44] = [
     "tilt_bound_steps",
     "smoother_solved",
     "smoother_failed",
+    "smoother_fallbacks",
     "safe_stops",
     "infeasible_plans",
     "predictor_mae_w",

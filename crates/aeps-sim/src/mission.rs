@@ -175,6 +175,11 @@ pub struct MissionResult {
     /// Avoidance plans the smoother did not solve (the geometric plan was flown, or
     /// a safe stop when that was predicted to hit).
     pub smoother_failed: u32,
+    /// Avoidance plans whose smoother solve fell back from the structured solver to
+    /// Clarabel (it did not converge); they count in `smoother_solved` or
+    /// `smoother_failed` by Clarabel's outcome.
+    #[serde(default)]
+    pub smoother_fallbacks: u32,
     /// Replans that fell back to the safe stop (brake and climb): the smoother failed
     /// and the geometric avoidance was predicted to hit.
     #[serde(default)]
@@ -321,6 +326,7 @@ impl Mission {
         let mut known_moving: Vec<u32> = Vec::new();
         let (mut replans, mut avoidances, mut fallbacks) = (0u32, 0u32, 0u32);
         let mut safe_stops = 0u32;
+        let mut qp_fallbacks = 0u32;
         let mut infeasible_plans = 0u32;
         let (mut qp_ok, mut qp_failed) = (0u32, 0u32);
         let (mut mode_c, mut mode_v) = (0.0, 0.0);
@@ -413,6 +419,7 @@ impl Mission {
                         &format!("plan asks for more than its {limit:.2} m/s^2 acceleration limit"),
                     );
                 }
+                qp_fallbacks += u32::from(new_plan.smoother_fell_back);
                 match new_plan.smoother {
                     Some(crate::smoother::SmootherStatus::Solved) => qp_ok += 1,
                     Some(status) => {
@@ -638,6 +645,7 @@ impl Mission {
             mode_speed_mean_mps: nan_if(n_soc, mode_v),
             smoother_solved: qp_ok,
             smoother_failed: qp_failed,
+            smoother_fallbacks: qp_fallbacks,
             safe_stops,
             infeasible_plans,
             power_bound_steps: power_bound,

@@ -29,7 +29,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::route::PatrolRoute;
 use crate::smoother::{
-    Smoother, SmootherConfig, SmootherError, SmootherProblem, SmootherStatus,
+    Smoother, SmootherConfig, SmootherError, SmootherMethod, SmootherProblem, SmootherStatus,
     fallback_brake_and_climb,
 };
 use crate::uav::sample_trajectory;
@@ -462,6 +462,9 @@ pub struct Plan {
     pub candidates: u32,
     /// Outcome of the QP smoother on this plan (None: not smoothed, a patrol plan).
     pub smoother: Option<SmootherStatus>,
+    /// The smoother's structured solver did not converge (or did not take the
+    /// problem) and Clarabel solved it instead (see [`crate::smoother`]).
+    pub smoother_fell_back: bool,
 }
 
 /// Which case a planner plans for.
@@ -612,7 +615,8 @@ impl Planner {
 
     /// Refine an avoidance on the QP smoother ([`avoidance_problem`]). A failed solve
     /// keeps the geometric plan (already checked against the predicted obstacle) and
-    /// is reported in the status; [`Planner::plan`] then falls back to the safe stop
+    /// is reported in the status (with whether the structured solver fell back to
+    /// Clarabel); [`Planner::plan`] then falls back to the safe stop
     /// if that plan is predicted to hit.
     fn smooth(
         &mut self,
@@ -621,25 +625,27 @@ impl Planner {
         track: &ObstacleTrack,
         t0: f64,
         hull: f64,
-    ) -> (Vec<Knot>, Option<SmootherStatus>) {
+    ) -> (Vec<Knot>, Option<SmootherStatus>, bool) {
         let Some(smoother) = self.smoother.as_mut() else {
-            return (knots, None);
+            return (knots, None, false);
         };
         let n = knots.len();
         if n < 3 || smoother.config().knots + 1 != n {
-            return (knots, None);
+            return (knots, None, false);
         }
         let max_speed = mode.speed_mps.max(self.cfg.cruise_speed_mps) + 2.0;
         let Ok(problem) =
             avoidance_problem(smoother.config(), &knots, mode, track, t0, hull, max_speed)
         else {
-            return (knots, Some(SmootherStatus::NumericalError));
+            return (knots, Some(SmootherStatus::NumericalError), false);
         };
         let sol = smoother.solve(&problem);
+        let fell_back = smoother.config().method == SmootherMethod::Structured
+            && sol.method == SmootherMethod::Clarabel;
         if sol.status == SmootherStatus::Solved && sol.knots.len() == n {
-            (sol.knots, Some(SmootherStatus::Solved))
+            (sol.knots, Some(SmootherStatus::Solved), fell_back)
         } else {
-            (knots, Some(sol.status))
+            (knots, Some(sol.status), fell_back)
         }
     }
     /// The case.
@@ -859,6 +865,7 @@ impl Planner {
                 predicted,
                 candidates: 0,
                 smoother: None,
+                smoother_fell_back: false,
             };
         };
         let mut candidates = 0u32;
@@ -896,7 +903,7 @@ impl Planner {
                         speed_mps: v,
                         accel_limit_mps2: self.a_bus,
                     };
-                    let (knots, status) =
+                    let (knots, status, fell_back) =
                         self.smooth(knots, &mode, &track, inp.t_s, inp.hull_radius_m);
                     let predicted = self.predict(predictor, &knots);
                     return Plan {
@@ -908,6 +915,7 @@ impl Planner {
                         predicted,
                         candidates,
                         smoother: status,
+                        smoother_fell_back: fell_back,
                     };
                 }
             }
@@ -925,7 +933,8 @@ impl Planner {
         self.side = side;
         self.offset = lat.amp;
         let knots = self.build(inp, mode.speed_mps, mode.accel_limit_mps2, Some(&lat));
-        let (mut knots, status) = self.smooth(knots, &mode, &track, inp.t_s, inp.hull_radius_m);
+        let (mut knots, status, fell_back) =
+            self.smooth(knots, &mode, &track, inp.t_s, inp.hull_radius_m);
         let mut kind = if self.case == Case::Aeps {
             PlanKind::AvoidFallback
         } else {
@@ -967,6 +976,7 @@ impl Planner {
             predicted,
             candidates,
             smoother: status,
+            smoother_fell_back: fell_back,
         }
     }
 

@@ -28,16 +28,20 @@ fn every_plan_respects_its_modes_acceleration_limit() {
                 };
                 let r = Mission::run(&spec, &mut NullObserver).unwrap();
                 println!(
-                    "{name} trial {trial} {}: {} replans, {} avoidances, QP {} solved / {} failed, {} safe stops, {} infeasible",
+                    "{name} trial {trial} {}: {} replans, {} avoidances, QP {} solved / {} failed \
+                     ({} fell back to Clarabel), {} safe stops, {} infeasible",
                     case.name(),
                     r.replans,
                     r.avoidances,
                     r.smoother_solved,
                     r.smoother_failed,
+                    r.smoother_fallbacks,
                     r.safe_stops,
                     r.infeasible_plans
                 );
                 assert!(r.replans > 0);
+                // A fallback is one solve, counted once more by its outcome.
+                assert!(r.smoother_fallbacks <= r.smoother_solved + r.smoother_failed);
                 assert_eq!(
                     r.infeasible_plans,
                     0,
