@@ -773,14 +773,16 @@ fn write_outputs(
     planned: usize,
     predictor: &str,
 ) -> Result<()> {
-    let s = summarize(sc, opts, results, planned, predictor);
-    let mut json = serde_json::to_string_pretty(&s)?;
-    json.push('\n');
-    write_atomic(&opts.out.join("summary.json"), json.as_bytes())?;
+    // trials.csv first: a kill between the two renames then leaves a summary that
+    // lags the rows by one mission, never one that counts a row not written.
     write_atomic(
         &opts.out.join("trials.csv"),
         trials_csv(sc, opts, results).as_bytes(),
-    )
+    )?;
+    let s = summarize(sc, opts, results, planned, predictor);
+    let mut json = serde_json::to_string_pretty(&s)?;
+    json.push('\n');
+    write_atomic(&opts.out.join("summary.json"), json.as_bytes())
 }
 
 fn prepare_out(out: &Path, force: bool) -> Result<()> {
