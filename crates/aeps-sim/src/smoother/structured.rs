@@ -38,6 +38,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::SmootherProblem;
+use aeps_core::Vec3;
 use aeps_core::predictor::Knot;
 
 /// State dimension: position (relative to the start), velocity, acceleration.
@@ -272,8 +273,8 @@ fn soc_step(x: &[f64; 4], d: &[f64; 4], cap: f64) -> f64 {
     let b = 2.0 * (x[0] * d[0] - (x[1] * d[1] + x[2] * d[2] + x[3] * d[3]));
     let c = soc_det(x).max(0.0);
     let mut out = cap;
-    // The path can also leave through the cone's apex region with x0 < 0 only after
-    // crossing det = 0, so the least positive root bounds the step.
+    // A path from the interior leaves the cone only where det = 0, so the least
+    // positive root bounds the step (the x0 guard below covers round-off).
     let disc = b * b - 4.0 * a * c;
     if !(a > 0.0 && b > 0.0) && disc >= 0.0 {
         if a == 0.0 {
@@ -671,7 +672,9 @@ impl Solver {
             hscale = hscale.max(soc.t.abs()).max(s[0].abs());
         }
         // Costate pass: l[k] = Q x + q + G' z + A' l[k+1].
-        vec_zero_stage(&mut self.costate);
+        for c in self.costate.iter_mut() {
+            *c = [0.0; NS];
+        }
         for (i, ray) in self.rays.iter().enumerate() {
             for c in 0..3 {
                 self.costate[ray.knot][ray.field + c] += ray.g[c] * self.rz[i];
@@ -1072,9 +1075,9 @@ impl Solver {
                 .enumerate()
                 .map(|(k, x)| Knot {
                     t_s: pb.start.t_s + k as f64 * pb.dt,
-                    position: p0 + aeps_core::Vec3::new(x[FP], x[FP + 1], x[FP + 2]),
-                    velocity: aeps_core::Vec3::new(x[FV], x[FV + 1], x[FV + 2]),
-                    acceleration: aeps_core::Vec3::new(x[FA], x[FA + 1], x[FA + 2]),
+                    position: p0 + Vec3::new(x[FP], x[FP + 1], x[FP + 2]),
+                    velocity: Vec3::new(x[FV], x[FV + 1], x[FV + 2]),
+                    acceleration: Vec3::new(x[FA], x[FA + 1], x[FA + 2]),
                 })
                 .collect()
         } else {
@@ -1085,13 +1088,6 @@ impl Solver {
             iterations,
             knots,
         }
-    }
-}
-
-/// Zero every stage vector.
-fn vec_zero_stage(v: &mut [[f64; NS]]) {
-    for x in v.iter_mut() {
-        *x = [0.0; NS];
     }
 }
 
