@@ -42,7 +42,7 @@
 //!   linear-quadratic regulator problem, solved exactly by a Riccati recursion over
 //!   the knots (9 x 9 value matrices), with iterative refinement. Its cost is linear
 //!   in N; at N = 40 it takes about a fifth of Clarabel's time on the full-constraint
-//!   bench and a ninth on the planner's problem, in fewer iterations (see
+//!   bench and a tenth on the planner's problem, in fewer iterations (see
 //!   docs/PERFORMANCE.md).
 //!   It does not handle the hard terminal equalities and does not certify
 //!   infeasibility; a problem with a terminal equality, or one it does not
