@@ -15,6 +15,9 @@
 //! sidestep, acceleration and speed cones, a minimum altitude, one half-space per
 //! knot; no minimum-speed or maximum-altitude rows).
 //!
+//! The `infeasible` rows time a problem with two contradictory half-spaces: the
+//! structured solver spends its iteration limit, then Clarabel certifies it.
+//!
 //! Every row runs the default method (the structured Riccati solver, falling back
 //! to Clarabel when it does not converge) and is repeated with Clarabel alone
 //! (`clarabel` rows) for comparison; the structured rows print how many solves
@@ -75,6 +78,33 @@ fn replan(cfg: &SmootherConfig, start: Knot, episode: usize) -> SmootherProblem 
         b = b.half_space(k, away, away.dot(o) + clearance_m);
     }
     b.build().expect("bench problem is valid")
+}
+
+/// Median time and status of solving an infeasible problem: the first replan with
+/// two contradictory half-spaces at knot N/2 (y >= 7 and y <= 3).
+fn infeasible(cfg: &SmootherConfig) -> (Duration, SmootherStatus, u32) {
+    let n = cfg.knots;
+    let base = replan(cfg, first_start(), 0);
+    let problem = SmootherProblem::builder(cfg, *base.start())
+        .accel_limit(5.0)
+        .max_speed(8.0)
+        .waypoint(n, Vec3::new(CRUISE_MPS * n as f64 * cfg.dt_s, 0.0, 10.0))
+        .half_space(n / 2, Vec3::Y, 7.0)
+        .half_space(n / 2, -Vec3::Y, -3.0)
+        .build()
+        .expect("bench problem is valid");
+    let mut smoother = Smoother::new(cfg).unwrap();
+    let mut times = Vec::new();
+    let mut last = None;
+    for _ in 0..51 {
+        let t = Instant::now();
+        let sol = smoother.solve(black_box(&problem));
+        times.push(t.elapsed());
+        last = Some((sol.status, sol.iterations));
+    }
+    times.sort();
+    let (status, iterations) = last.unwrap();
+    (times[times.len() / 2], status, iterations)
 }
 
 /// The problem the planner builds ([`avoidance_problem`]): a geometric avoidance (a
@@ -244,6 +274,16 @@ fn bench_replan(c: &mut Criterion) {
                 s.solved,
                 s.total,
                 s.fell_back
+            );
+        }
+        for (label, cfg) in [
+            ("infeasible", &structured),
+            ("clarabel infeasible", &clarabel),
+        ] {
+            let (median, status, iterations) = infeasible(cfg);
+            println!(
+                "smoother N={n:2} {label:16}: median {:7.1} us, {status:?} after {iterations} iterations",
+                median.as_secs_f64() * 1e6
             );
         }
         let mut group = c.benchmark_group(format!("smoother_replan_n{n}"));
