@@ -11,6 +11,9 @@ use aeps_sim::smoother::{
     SmootherStatus,
 };
 use rand::{Rng, SeedableRng};
+
+mod common;
+use common::integrate;
 use rand_chacha::ChaCha8Rng;
 
 /// Relative tolerance of every check.
@@ -30,25 +33,6 @@ fn unit(rng: &mut ChaCha8Rng) -> Vec3 {
             return u;
         }
     }
-}
-
-/// Exact triple integrator with piecewise-constant jerk (the model under test).
-fn integrate(start: Knot, jerks: &[Vec3], dt: f64) -> Vec<Knot> {
-    let mut out = vec![start];
-    let mut k = start;
-    for (i, &j) in jerks.iter().enumerate() {
-        k = Knot {
-            t_s: start.t_s + (i + 1) as f64 * dt,
-            position: k.position
-                + k.velocity * dt
-                + k.acceleration * (dt * dt / 2.0)
-                + j * (dt * dt * dt / 6.0),
-            velocity: k.velocity + k.acceleration * dt + j * (dt * dt / 2.0),
-            acceleration: k.acceleration + j * dt,
-        };
-        out.push(k);
-    }
-    out
 }
 
 /// Everything a random problem constrains, kept to check the solution independently

@@ -11,25 +11,12 @@ use aeps_sim::smoother::{
     Smoother, SmootherConfig, SmootherMethod, SmootherProblem, SmootherStatus,
 };
 
-/// Knots of the exact triple integrator from `start` under the jerks `u` (3 per
-/// interval).
+mod common;
+
+/// Knots from `start` under the jerks `u`, 3 components per interval.
 fn integrate(start: Knot, u: &[f64], dt: f64) -> Vec<Knot> {
-    let mut out = vec![start];
-    let mut k = start;
-    for (i, j) in u.chunks(3).enumerate() {
-        let j = Vec3::new(j[0], j[1], j[2]);
-        k = Knot {
-            t_s: start.t_s + (i + 1) as f64 * dt,
-            position: k.position
-                + k.velocity * dt
-                + k.acceleration * (dt * dt / 2.0)
-                + j * (dt * dt * dt / 6.0),
-            velocity: k.velocity + k.acceleration * dt + j * (dt * dt / 2.0),
-            acceleration: k.acceleration + j * dt,
-        };
-        out.push(k);
-    }
-    out
+    let jerks: Vec<Vec3> = u.chunks(3).map(|j| Vec3::new(j[0], j[1], j[2])).collect();
+    common::integrate(start, &jerks, dt)
 }
 
 /// Solve `a x = b` by Gaussian elimination with partial pivoting.

@@ -675,16 +675,13 @@ impl Solver {
         for c in self.costate.iter_mut() {
             *c = [0.0; NS];
         }
-        for (i, ray) in self.rays.iter().enumerate() {
-            for c in 0..3 {
-                self.costate[ray.knot][ray.field + c] += ray.g[c] * self.rz[i];
-            }
-        }
-        for (i, soc) in self.socs.iter().enumerate() {
-            for c in 0..3 {
-                self.costate[soc.knot][soc.field + c] -= self.sz[i][c + 1];
-            }
-        }
+        add_gt(
+            &self.rays,
+            &self.socs,
+            &self.rz,
+            &self.sz,
+            &mut self.costate,
+        );
         let mut pcost = 0.0;
         let mut qscale: f64 = 1.0;
         for k in 1..=n {
@@ -796,16 +793,13 @@ impl Solver {
             for k in 0..=n {
                 self.ref_dx[k] = std::array::from_fn(|i| self.qd[k][i] * self.dx[k][i]);
             }
-            for (i, ray) in self.rays.iter().enumerate() {
-                for c in 0..3 {
-                    self.ref_dx[ray.knot][ray.field + c] += ray.g[c] * self.dzr[i];
-                }
-            }
-            for (i, soc) in self.socs.iter().enumerate() {
-                for c in 0..3 {
-                    self.ref_dx[soc.knot][soc.field + c] -= self.dzs[i][c + 1];
-                }
-            }
+            add_gt(
+                &self.rays,
+                &self.socs,
+                &self.dzr,
+                &self.dzs,
+                &mut self.ref_dx,
+            );
             let mut m = self.ref_dx[n];
             let (mut worst, mut scale): (f64, f64) = (0.0, f64::MIN_POSITIVE);
             for k in (0..n).rev() {
@@ -1087,6 +1081,22 @@ impl Solver {
             converged,
             iterations,
             knots,
+        }
+    }
+}
+
+/// Add `G' z` to the per-knot state vectors `out`: `zr` holds the rays'
+/// multipliers, `zs` the cones'.
+fn add_gt(rays: &[Ray], socs: &[Soc], zr: &[f64], zs: &[[f64; 4]], out: &mut [[f64; NS]]) {
+    for (ray, z) in rays.iter().zip(zr) {
+        for c in 0..3 {
+            out[ray.knot][ray.field + c] += ray.g[c] * z;
+        }
+    }
+    // G' y = -(y1, y2, y3) on the cone's field.
+    for (soc, z) in socs.iter().zip(zs) {
+        for c in 0..3 {
+            out[soc.knot][soc.field + c] -= z[c + 1];
         }
     }
 }
