@@ -135,7 +135,7 @@ pub(super) struct Solver {
     res_r: Vec<f64>,
     res_s: Vec<[f64; 4]>,
     costate: Vec<[f64; NS]>,
-    // Riccati factors, stage k = 0..N-1.
+    // Stage Hessians (knots 1..=N), then the Riccati factors of stages 0..N-1.
     hess: Vec<M9>,
     sk: Vec<M39>,
     chol: Vec<[[f64; 3]; 3]>,
@@ -146,21 +146,17 @@ pub(super) struct Solver {
     gu: Vec<[f64; 3]>,
     dx: Vec<[f64; NS]>,
     du: Vec<[f64; 3]>,
-    // Iterative refinement: residual and saved right-hand side and solution.
+    // Iterative refinement: the residual, and scratch for costates and corrections.
     rho: Vec<[f64; 3]>,
-    ref_gx: Vec<[f64; NS]>,
-    ref_gu: Vec<[f64; 3]>,
     ref_dx: Vec<[f64; NS]>,
     ref_du: Vec<[f64; 3]>,
-    // Per-cone right-hand sides and steps (affine and combined).
+    // Per-cone complementarity targets and steps (of the last direction).
     xi_r: Vec<f64>,
     xi_s: Vec<[f64; 4]>,
     dzr: Vec<f64>,
     dsr: Vec<f64>,
     dzs: Vec<[f64; 4]>,
     dss: Vec<[f64; 4]>,
-    aff_r: Vec<f64>,
-    aff_s: Vec<[f64; 4]>,
 }
 
 #[inline]
@@ -399,7 +395,6 @@ impl Solver {
             &mut self.xi_r,
             &mut self.dzr,
             &mut self.dsr,
-            &mut self.aff_r,
         ] {
             v.clear();
             v.resize(nr, 0.0);
@@ -411,7 +406,6 @@ impl Solver {
             &mut self.xi_s,
             &mut self.dzs,
             &mut self.dss,
-            &mut self.aff_s,
         ] {
             v.clear();
             v.resize(nq, [0.0; 4]);
@@ -424,7 +418,6 @@ impl Solver {
             &mut self.du,
             &mut self.res_u,
             &mut self.rho,
-            &mut self.ref_gu,
             &mut self.ref_du,
         ] {
             v.clear();
@@ -435,7 +428,6 @@ impl Solver {
             &mut self.gx,
             &mut self.dx,
             &mut self.costate,
-            &mut self.ref_gx,
             &mut self.ref_dx,
         ] {
             v.clear();
@@ -1021,8 +1013,8 @@ impl Solver {
             for i in 0..self.rays.len() {
                 let w = self.rw[i];
                 let l = (self.rs[i] * self.rz[i]).sqrt();
-                self.aff_r[i] = (self.dsr[i] / w) * (self.dzr[i] * w);
-                self.xi_r[i] = (sigma * mu - l * l - self.aff_r[i]) / l;
+                let aff = (self.dsr[i] / w) * (self.dzr[i] * w);
+                self.xi_r[i] = (sigma * mu - l * l - aff) / l;
             }
             for i in 0..self.socs.len() {
                 let sc = &self.sw[i];
