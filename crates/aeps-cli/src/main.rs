@@ -2,7 +2,7 @@
 
 use aeps_cli::run::{RunOptions, run, table};
 use aeps_sim::mission::Ablation;
-use aeps_sim::planner::Case;
+use aeps_sim::plan::Case;
 use aeps_sim::scenario::{ScenarioFile, load_scenario};
 use clap::{Parser, Subcommand, ValueEnum};
 use std::io::IsTerminal;

@@ -21,7 +21,7 @@ use crate::run::{
     write_atomic,
 };
 use aeps_sim::mission::{Ablation, MissionResult, trial_seed};
-use aeps_sim::planner::Case;
+use aeps_sim::plan::Case;
 use aeps_sim::scenario::{Scenario, parse_scenario};
 use anyhow::{Context, Result, anyhow, bail};
 use serde::Deserialize;

@@ -23,7 +23,7 @@ use crate::merge::{RunFolder, TrialRow, read_run_folder};
 use crate::run::{METRICS, Summary, metric, table, write_atomic};
 use crate::stats::{Estimate, estimate};
 use aeps_sim::mission::{MissionResult, Outcome};
-use aeps_sim::planner::Case;
+use aeps_sim::plan::Case;
 use anyhow::{Context, Result, anyhow, bail};
 use mcap::records::Record;
 use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};

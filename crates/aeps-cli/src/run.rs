@@ -4,7 +4,7 @@
 use crate::mcap_log::{McapLogOptions, McapLogger};
 use crate::stats::{Estimate, Rate, RelativeChange, estimate, paired_relative_change, wilson};
 use aeps_sim::mission::{Ablation, Mission, MissionResult, MissionSpec, Outcome};
-use aeps_sim::planner::Case;
+use aeps_sim::plan::Case;
 use aeps_sim::scenario::{Scenario, ScenarioFile};
 use aeps_sim::telemetry::NullObserver;
 use anyhow::{Context, Result, bail};

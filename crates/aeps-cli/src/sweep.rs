@@ -30,7 +30,7 @@
 use crate::merge::read_run_folder;
 use crate::run::{RunOptions, Summary, run, write_atomic};
 use aeps_sim::mission::Ablation;
-use aeps_sim::planner::Case;
+use aeps_sim::plan::Case;
 use aeps_sim::scenario::{Scenario, ScenarioError, load_scenario, parse_scenario};
 use anyhow::{Context, Result, anyhow, bail};
 use serde::{Deserialize, Serialize};

@@ -590,7 +590,7 @@ fn a_realistic_simulated_minute_stays_under_five_megabytes() {
 #[test]
 fn a_real_mission_logs_everything_it_emits() {
     use aeps_sim::mission::{Ablation, Mission, MissionSpec};
-    use aeps_sim::planner::Case;
+    use aeps_sim::plan::Case;
     use aeps_sim::telemetry::Recorder;
 
     let scenario = aeps_sim::scenario::parse_scenario(

@@ -5,7 +5,7 @@
 use aeps_cli::merge::{MergeOptions, merge, read_run_folder};
 use aeps_cli::run::{RunOptions, run};
 use aeps_sim::mission::Ablation;
-use aeps_sim::planner::Case;
+use aeps_sim::plan::Case;
 use aeps_sim::scenario::{Scenario, parse_scenario};
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;

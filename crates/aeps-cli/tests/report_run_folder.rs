@@ -6,7 +6,7 @@
 use aeps_cli::report::{ReportOptions, base64, read_power_series, report};
 use aeps_cli::run::{RunOptions, run};
 use aeps_sim::mission::Ablation;
-use aeps_sim::planner::Case;
+use aeps_sim::plan::Case;
 use aeps_sim::scenario::{Scenario, parse_scenario};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};

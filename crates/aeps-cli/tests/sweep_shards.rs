@@ -9,7 +9,7 @@ use aeps_cli::sweep::{
     LocalOutcome, SlurmOptions, SweepOptions, collect, emit_slurm, prepare, run_local,
 };
 use aeps_sim::mission::Ablation;
-use aeps_sim::planner::Case;
+use aeps_sim::plan::Case;
 use aeps_sim::scenario::load_scenario;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};

@@ -3,7 +3,7 @@
 
 use aeps_cli::run::{RunOptions, run};
 use aeps_sim::mission::Ablation;
-use aeps_sim::planner::Case;
+use aeps_sim::plan::Case;
 use aeps_sim::scenario::{Scenario, load_scenario};
 use std::path::{Path, PathBuf};
 

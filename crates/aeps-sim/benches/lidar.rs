@@ -6,9 +6,9 @@
     reason = "criterion_group! generates an undocumented pub fn"
 )]
 
-use aeps_sim::lidar::{Lidar, LidarConfig};
-use aeps_sim::route::PatrolRoute;
-use aeps_sim::tracker::{Tracker, TrackerConfig};
+use aeps_sim::sense::lidar::{Lidar, LidarConfig};
+use aeps_sim::sense::tracker::{Tracker, TrackerConfig};
+use aeps_sim::world::route::PatrolRoute;
 use aeps_sim::world::{UavHandle, World, WorldConfig};
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use std::hint::black_box;

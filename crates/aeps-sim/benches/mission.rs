@@ -10,7 +10,7 @@
 )]
 
 use aeps_sim::mission::{Ablation, Mission, MissionSpec};
-use aeps_sim::planner::Case;
+use aeps_sim::plan::Case;
 use aeps_sim::scenario::load_scenario;
 use aeps_sim::telemetry::NullObserver;
 use criterion::{Criterion, criterion_group, criterion_main};

@@ -13,7 +13,7 @@
 //! Run: `cargo bench -p aeps-sim --bench mission_scaling`
 
 use aeps_sim::mission::{Ablation, Mission, MissionSpec};
-use aeps_sim::planner::Case;
+use aeps_sim::plan::Case;
 use aeps_sim::scenario::{Scenario, ScenarioFile, load_scenario, validate};
 use aeps_sim::telemetry::NullObserver;
 use std::path::Path;

@@ -11,7 +11,7 @@
 //! (what a structure change costs). Timings live here, never in tests.
 //!
 //! A second sequence ("planner") solves the problem the planner itself builds
-//! (`aeps_sim::planner::avoidance_problem`: a waypoint at every knot of a geometric
+//! (`aeps_sim::plan::avoidance_problem`: a waypoint at every knot of a geometric
 //! sidestep, acceleration and speed cones, a minimum altitude, one half-space per
 //! knot; no minimum-speed or maximum-altitude rows).
 //!
@@ -30,11 +30,11 @@ use std::time::{Duration, Instant};
 
 use aeps_core::Vec3;
 use aeps_core::predictor::Knot;
-use aeps_sim::planner::{AvoidanceMode, ObstacleTrack, avoidance_problem};
-use aeps_sim::smoother::{
+use aeps_sim::plan::smoother::{
     Smoother, SmootherConfig, SmootherMethod, SmootherProblem, SmootherStatus,
     fallback_brake_and_climb,
 };
+use aeps_sim::plan::{AvoidanceMode, ObstacleTrack, avoidance_problem};
 use criterion::Criterion;
 
 const HORIZONS: [usize; 3] = [20, 40, 60];

@@ -3,7 +3,7 @@
 //! Run: `cargo run --release -p aeps-sim --example fly -- scenarios/high.toml 0`
 
 use aeps_sim::mission::{Ablation, Mission, MissionSpec};
-use aeps_sim::planner::Case;
+use aeps_sim::plan::Case;
 use aeps_sim::scenario::load_scenario;
 use aeps_sim::telemetry::NullObserver;
 

@@ -9,11 +9,11 @@
 //! still air and the `paper` label adds the paper's curvature terms (DESIGN.md
 //! section 6). One sample per knot; samples of one plan share a trajectory id.
 
+use crate::fly::uav::UavModel;
 use crate::mission::{Ablation, Mission, MissionSpec, stream_seed, streams, trial_seed};
-use crate::planner::Case;
+use crate::plan::Case;
 use crate::scenario::Scenario;
 use crate::telemetry::TelemetryObserver;
-use crate::uav::UavModel;
 use aeps_core::G;
 use aeps_core::Vec3;
 use aeps_core::bus::PowerBus;

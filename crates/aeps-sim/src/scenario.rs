@@ -11,9 +11,9 @@
 //! The power, airframe-model, EMS, wind and metric sections deserialize straight into
 //! aeps-core's own configuration structs.
 
-use crate::lidar::LidarConfig;
-use crate::planner::PlannerConfig;
-use crate::uav::AirframeConfig;
+use crate::fly::uav::AirframeConfig;
+use crate::plan::PlannerConfig;
+use crate::sense::lidar::LidarConfig;
 use crate::world::WorldConfig;
 use aeps_core::bus::PowerSystemConfig;
 use aeps_core::ems::{PredictiveConfig, RuleBasedConfig};

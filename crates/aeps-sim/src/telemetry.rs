@@ -4,21 +4,9 @@
 //! writer is one implementation, [`Recorder`] (in memory, for tests) another, and
 //! [`NullObserver`] discards everything. Times are simulation seconds.
 
+pub use crate::fly::uav::BindingLimit;
 use crate::world::ObstacleState;
 use aeps_core::predictor::Knot;
-
-/// Which limit bounded the commanded acceleration in a step.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum BindingLimit {
-    /// Nothing: the command was flown as asked.
-    #[default]
-    None,
-    /// The power the bus could deliver.
-    Power,
-    /// The tilt limit.
-    Tilt,
-}
 
 /// The UAV's state in one frame.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]

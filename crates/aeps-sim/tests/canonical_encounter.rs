@@ -18,9 +18,9 @@ use aeps_core::bus::{PowerBus, PowerSystemConfig};
 use aeps_core::ems::{PredictiveConfig, PredictiveStrategy, RuleBasedConfig, RuleBasedStrategy};
 use aeps_core::predictor::{Knot, PhysicsPredictor};
 use aeps_core::propulsion::AnyPowerModel;
-use aeps_sim::planner::{Case, ObstacleTrack, Plan, PlanInput, PlanKind, Planner, PlannerConfig};
-use aeps_sim::route::PatrolRoute;
-use aeps_sim::uav::{AirframeConfig, UavModel};
+use aeps_sim::fly::uav::{AirframeConfig, UavModel};
+use aeps_sim::plan::{Case, ObstacleTrack, Plan, PlanInput, PlanKind, Planner, PlannerConfig};
+use aeps_sim::world::route::PatrolRoute;
 
 const HULL: f64 = 0.25;
 
@@ -119,7 +119,8 @@ fn canonical_plan() -> (Plan, f64, f64) {
     let along = (0..300)
         .filter_map(|k| {
             let t = f64::from(k) * 0.01;
-            aeps_sim::uav::sample_trajectory(&plan.knots, t).map(|r| margin(r.position, t))
+            aeps_sim::plan::trajectory::sample_trajectory(&plan.knots, t)
+                .map(|r| margin(r.position, t))
         })
         .fold(f64::INFINITY, f64::min);
     (plan, at_knots, along)

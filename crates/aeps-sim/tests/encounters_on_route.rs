@@ -2,7 +2,7 @@
 //! least one dynamic obstacle within lidar range (counted by the mission, not assumed).
 
 use aeps_sim::mission::{Ablation, Mission, MissionSpec};
-use aeps_sim::planner::Case;
+use aeps_sim::plan::Case;
 use aeps_sim::scenario::load_scenario;
 use aeps_sim::telemetry::NullObserver;
 use std::path::Path;

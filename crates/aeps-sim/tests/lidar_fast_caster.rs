@@ -2,8 +2,8 @@
 //! first hit as rapier's query pipeline, to 1e-4 m and the same obstacle, on thousands
 //! of random rays in generated worlds with vehicles, UAVs and tumbling falling objects.
 
-use aeps_sim::noise::uniform;
-use aeps_sim::route::PatrolRoute;
+use aeps_sim::seeds::noise::uniform;
+use aeps_sim::world::route::PatrolRoute;
 use aeps_sim::world::{ObstacleClass, World, WorldConfig};
 
 /// A world stepped for `seconds` with a UAV flown kinematically along the route, so
@@ -145,7 +145,7 @@ fn lidar_scans_match_rapier() {
     // vertical channel) from points of the route and
     // above a roof, at several yaws: every ray's return or miss equals rapier's.
     let (world, route) = busy_world(5, 20.0);
-    let mut lidar = aeps_sim::lidar::Lidar::new(aeps_sim::lidar::LidarConfig {
+    let mut lidar = aeps_sim::sense::lidar::Lidar::new(aeps_sim::sense::lidar::LidarConfig {
         channels: 19,
         vertical_fov_min_deg: -90.0,
         vertical_fov_max_deg: 45.0,
@@ -166,7 +166,7 @@ fn lidar_scans_match_rapier() {
     let (mut compared, mut hits) = (0, 0);
     for (k, o) in origins.iter().enumerate() {
         if k == 3 {
-            lidar = aeps_sim::lidar::Lidar::new(aeps_sim::lidar::LidarConfig {
+            lidar = aeps_sim::sense::lidar::Lidar::new(aeps_sim::sense::lidar::LidarConfig {
                 random_start_azimuth: false,
                 ..lidar.config().clone()
             })

@@ -2,8 +2,8 @@
 //! (ray-plane intersection with its face, or with the ground) to the noise level, in
 //! the right sensor-frame and world-frame positions, whatever the sensor yaw.
 
-use aeps_sim::lidar::{Lidar, LidarConfig};
-use aeps_sim::route::PatrolRoute;
+use aeps_sim::sense::lidar::{Lidar, LidarConfig};
+use aeps_sim::world::route::PatrolRoute;
 use aeps_sim::world::{ObstacleClass, World, WorldConfig};
 
 const SENSOR: [f64; 3] = [0.0, 0.0, 1.5];

@@ -2,7 +2,7 @@
 //! give different worlds; both cases of a trial fly the same world.
 
 use aeps_sim::mission::{Ablation, Mission, MissionSpec};
-use aeps_sim::planner::Case;
+use aeps_sim::plan::Case;
 use aeps_sim::scenario::{Scenario, parse_scenario};
 use aeps_sim::telemetry::Recorder;
 

@@ -6,7 +6,7 @@
 //! about 50 m/s^2), so this test can fail.
 
 use aeps_sim::mission::{Ablation, Mission, MissionSpec};
-use aeps_sim::planner::Case;
+use aeps_sim::plan::Case;
 use aeps_sim::scenario::load_scenario;
 use aeps_sim::telemetry::NullObserver;
 use std::path::Path;

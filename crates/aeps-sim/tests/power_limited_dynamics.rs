@@ -7,9 +7,9 @@ use aeps_core::bus::{PowerBus, PowerSystemConfig};
 use aeps_core::ems::{RuleBasedConfig, RuleBasedStrategy};
 use aeps_core::power_motion::PowerMotion;
 use aeps_core::propulsion::{FlightState, LiuConfig, PowerModelConfig};
-use aeps_sim::route::PatrolRoute;
+use aeps_sim::fly::uav::{AirframeConfig, UavModel};
 use aeps_sim::telemetry::BindingLimit;
-use aeps_sim::uav::{AirframeConfig, UavModel};
+use aeps_sim::world::route::PatrolRoute;
 use aeps_sim::world::{World, WorldConfig};
 
 #[test]

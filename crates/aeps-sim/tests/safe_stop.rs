@@ -7,12 +7,12 @@ use aeps_core::Vec3;
 use aeps_core::bus::{PowerBus, PowerSystemConfig};
 use aeps_core::ems::{RuleBasedConfig, RuleBasedStrategy};
 use aeps_core::propulsion::AnyPowerModel;
-use aeps_sim::planner::{
+use aeps_sim::fly::uav::AirframeConfig;
+use aeps_sim::plan::smoother::{SmootherConfig, SmootherStatus};
+use aeps_sim::plan::{
     Case, ObstacleTrack, PlanInput, PlanKind, Planner, PlannerConfig, accel_excess,
 };
-use aeps_sim::route::PatrolRoute;
-use aeps_sim::smoother::{SmootherConfig, SmootherStatus};
-use aeps_sim::uav::AirframeConfig;
+use aeps_sim::world::route::PatrolRoute;
 
 fn planner(max_iter: u32) -> Planner {
     let model = AnyPowerModel::from(&AirframeConfig::default().power_model);
@@ -34,7 +34,7 @@ fn planner(max_iter: u32) -> Planner {
     p
 }
 
-fn plan_against(track: ObstacleTrack, max_iter: u32) -> aeps_sim::planner::Plan {
+fn plan_against(track: ObstacleTrack, max_iter: u32) -> aeps_sim::plan::Plan {
     let bus = PowerBus::new(&PowerSystemConfig::default()).unwrap();
     let strategy = RuleBasedStrategy::new(RuleBasedConfig::default());
     let tracks = [track];

@@ -8,7 +8,7 @@
 
 use aeps_core::Vec3;
 use aeps_core::predictor::Knot;
-use aeps_sim::smoother::{
+use aeps_sim::plan::smoother::{
     Smoother, SmootherConfig, SmootherError, SmootherMethod, SmootherProblem,
     SmootherProblemBuilder, SmootherSolution, SmootherStatus, fallback_brake_and_climb,
 };

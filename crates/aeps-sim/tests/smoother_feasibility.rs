@@ -6,7 +6,7 @@
 
 use aeps_core::Vec3;
 use aeps_core::predictor::Knot;
-use aeps_sim::smoother::{
+use aeps_sim::plan::smoother::{
     HalfSpace, Smoother, SmootherConfig, SmootherMethod, SmootherProblem, SmootherSolution,
     SmootherStatus,
 };

@@ -6,7 +6,7 @@
 
 use aeps_core::Vec3;
 use aeps_core::predictor::Knot;
-use aeps_sim::smoother::{Smoother, SmootherConfig, SmootherProblem, SmootherStatus};
+use aeps_sim::plan::smoother::{Smoother, SmootherConfig, SmootherProblem, SmootherStatus};
 
 /// Coefficients c0..c5 of the quintic with p, v, a given at t = 0 and t = T (one axis).
 fn quintic(p0: f64, v0: f64, a0: f64, p1: f64, v1: f64, a1: f64, t: f64) -> [f64; 6] {

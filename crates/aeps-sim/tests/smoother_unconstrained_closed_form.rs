@@ -7,7 +7,7 @@
 
 use aeps_core::Vec3;
 use aeps_core::predictor::Knot;
-use aeps_sim::smoother::{
+use aeps_sim::plan::smoother::{
     Smoother, SmootherConfig, SmootherMethod, SmootherProblem, SmootherStatus,
 };
 

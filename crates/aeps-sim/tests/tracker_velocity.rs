@@ -3,9 +3,9 @@
 //! diagonally; the errors are printed), and a static wall into a static obstacle, not
 //! a track.
 
-use aeps_sim::lidar::{Lidar, LidarConfig};
-use aeps_sim::route::PatrolRoute;
-use aeps_sim::tracker::{Tracker, TrackerConfig};
+use aeps_sim::sense::lidar::{Lidar, LidarConfig};
+use aeps_sim::sense::tracker::{Tracker, TrackerConfig};
+use aeps_sim::world::route::PatrolRoute;
 use aeps_sim::world::{ObstacleClass, World, WorldConfig};
 
 const DT: f64 = 0.01;

@@ -3,7 +3,7 @@
 //! every collider (the AABB cut loses nothing), reaches 0 on contact, and rapier's
 //! contact events name what the UAV touched.
 
-use aeps_sim::route::PatrolRoute;
+use aeps_sim::world::route::PatrolRoute;
 use aeps_sim::world::{ContactTarget, ObstacleClass, World, WorldConfig, WorldEvent};
 use rapier3d::parry::query;
 

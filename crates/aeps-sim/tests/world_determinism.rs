@@ -4,8 +4,8 @@
 //! obstacle, and the scheduled obstacles move the same whatever the UAV does); and the
 //! route runs on streets, clear of every building.
 
-use aeps_sim::lidar::{Lidar, LidarConfig};
-use aeps_sim::route::PatrolRoute;
+use aeps_sim::sense::lidar::{Lidar, LidarConfig};
+use aeps_sim::world::route::PatrolRoute;
 use aeps_sim::world::{ObstacleClass, ObstacleState, World, WorldConfig};
 
 const DT: f64 = 0.01;

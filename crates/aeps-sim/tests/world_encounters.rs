@@ -3,8 +3,8 @@
 //! by id), falling objects are released ahead of it by their rule, and the
 //! encounters differ in time, place and speed between seeds.
 
-use aeps_sim::lidar::LidarConfig;
-use aeps_sim::route::PatrolRoute;
+use aeps_sim::sense::lidar::LidarConfig;
+use aeps_sim::world::route::PatrolRoute;
 use aeps_sim::world::{EncounterCounter, ObstacleClass, World, WorldConfig, WorldEvent};
 
 const DT: f64 = 0.01;

@@ -2,7 +2,7 @@
 //! (semi-implicit Euler per rapier substep: v += g h; z += v h) to 1e-4 m over 2 s, and
 //! the analytic z0 - g t^2 / 2 to within g t dt.
 
-use aeps_sim::route::PatrolRoute;
+use aeps_sim::world::route::PatrolRoute;
 use aeps_sim::world::{ObstacleClass, World, WorldConfig};
 
 fn fall(substeps: u32) {

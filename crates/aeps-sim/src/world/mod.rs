@@ -3,7 +3,7 @@
 //!
 //! Frame: ENU (x east, y north, z up), SI units; the ground is the plane `z = 0`.
 //!
-//! Everything random is keyed per entity ([`crate::noise::entity_rng`] with the
+//! Everything random is keyed per entity ([`crate::seeds::noise::entity_rng`] with the
 //! entity's stream and index), so a world is a pure function of
 //! `(config, route, seed)`, and two missions flying different paths through the same
 //! seeded world meet the same obstacles with the same parameters. Moving obstacles are
@@ -12,9 +12,12 @@
 //! jitter. Falling objects wait, parked, above a point of the route and are released
 //! when any UAV comes within their seeded release distance of that point.
 
-use crate::lidar::{OrientedBox, StaticBox, StaticScene, dot, sub};
-use crate::noise::{entity_rng, stream};
-use crate::route::{PatrolRoute, StreetGrid};
+pub(crate) mod geometry;
+pub mod route;
+
+use crate::seeds::noise::{entity_rng, stream};
+use crate::world::geometry::{OrientedBox, StaticBox, StaticScene, dot, sub};
+use crate::world::route::{PatrolRoute, StreetGrid};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use rapier3d::parry::query as parry_query;

@@ -27,12 +27,15 @@ use aeps_core::predictor::{Knot, PowerEstimate, PowerPredictor};
 use aeps_core::propulsion::{AnyPowerModel, FlightState};
 use serde::{Deserialize, Serialize};
 
-use crate::route::PatrolRoute;
-use crate::smoother::{
+pub mod smoother;
+pub mod trajectory;
+
+use crate::plan::smoother::{
     Smoother, SmootherConfig, SmootherError, SmootherMethod, SmootherProblem, SmootherStatus,
     fallback_brake_and_climb,
 };
-use crate::uav::sample_trajectory;
+use crate::plan::trajectory::sample_trajectory;
+use crate::world::route::PatrolRoute;
 
 /// The normal case's fixed avoidance setting (DESIGN.md section 4).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]

@@ -332,7 +332,7 @@ struct CellHasher(u64);
 
 impl Hasher for CellHasher {
     fn finish(&self) -> u64 {
-        crate::noise::splitmix64(self.0)
+        crate::seeds::noise::splitmix64(self.0)
     }
     fn write(&mut self, bytes: &[u8]) {
         for b in bytes {

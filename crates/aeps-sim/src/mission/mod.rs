@@ -6,14 +6,14 @@
 //! from a thread or from how many draws came before, so the normal and the AEPS case
 //! of a trial fly the same world and meet the same gusts.
 
-use crate::lidar::Lidar;
-use crate::noise::{hash4, splitmix64};
-use crate::planner::{Case, ObstacleTrack, Plan, PlanInput, PlanKind, Planner};
-use crate::route::PatrolRoute;
+use crate::fly::uav::UavModel;
+use crate::plan::{Case, ObstacleTrack, Plan, PlanInput, PlanKind, Planner};
 use crate::scenario::Scenario;
+use crate::seeds::noise::{hash4, splitmix64};
+use crate::sense::lidar::Lidar;
+use crate::sense::tracker::{Tracker, TrackerConfig};
 use crate::telemetry::{EventLevel, PowerFrame, StepFrame, TelemetryObserver, UavFrame};
-use crate::tracker::{Tracker, TrackerConfig};
-use crate::uav::UavModel;
+use crate::world::route::PatrolRoute;
 use crate::world::{EncounterCounter, ObstacleClass, ObstacleState, World};
 use aeps_core::Vec3;
 use aeps_core::bus::PowerBus;
@@ -398,7 +398,7 @@ impl Mission {
                     // The feedforward being flown: plans stay continuous.
                     acceleration: plan
                         .as_ref()
-                        .and_then(|c| crate::uav::sample_trajectory(&c.knots, t))
+                        .and_then(|c| crate::plan::trajectory::sample_trajectory(&c.knots, t))
                         .map_or(Vec3::ZERO, |r| r.acceleration),
                     route_arc_m: arc,
                     tracks: &tracks,
@@ -411,7 +411,7 @@ impl Mission {
                 // Contract: the plan is dynamically feasible for the acceleration its
                 // mode was planned with (the QP's cone is applied at >= 0.5 m/s^2).
                 let limit = new_plan.mode.accel_limit_mps2.max(0.5);
-                if crate::planner::accel_excess(&new_plan.knots, limit) > 1e-5 {
+                if crate::plan::accel_excess(&new_plan.knots, limit) > 1e-5 {
                     infeasible_plans += 1;
                     obs.on_event(
                         t,
@@ -421,7 +421,7 @@ impl Mission {
                 }
                 qp_fallbacks += u32::from(new_plan.smoother_fell_back);
                 match new_plan.smoother {
-                    Some(crate::smoother::SmootherStatus::Solved) => qp_ok += 1,
+                    Some(crate::plan::smoother::SmootherStatus::Solved) => qp_ok += 1,
                     Some(status) => {
                         qp_failed += 1;
                         obs.on_event(
@@ -478,9 +478,9 @@ impl Mission {
             let available = bus.state(dt).bus_max_w();
             let demand = uav.demand(a_cmd, v, w, available, dt);
             match demand.binding {
-                crate::telemetry::BindingLimit::Power => power_bound += 1,
-                crate::telemetry::BindingLimit::Tilt => tilt_bound += 1,
-                crate::telemetry::BindingLimit::None => {}
+                crate::fly::uav::BindingLimit::Power => power_bound += 1,
+                crate::fly::uav::BindingLimit::Tilt => tilt_bound += 1,
+                crate::fly::uav::BindingLimit::None => {}
             }
             let bstep = bus.step(demand.load_w, dt, strategy.get());
             let thrust = uav.thrust_for_delivered(&demand, bstep.to_load_w, v, w);

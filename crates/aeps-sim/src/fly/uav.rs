@@ -27,13 +27,26 @@
 //! and the aerodynamic body force of the power model (drag and fuselage lift, from
 //! the air-relative velocity, so wind acts through it) drive the rapier body.
 
-use crate::telemetry::BindingLimit;
+use crate::plan::trajectory::{sample_jerk, sample_trajectory};
 use aeps_core::G;
 use aeps_core::Vec3;
 use aeps_core::power_motion::PowerMotion;
 use aeps_core::predictor::Knot;
 use aeps_core::propulsion::{AnyPowerModel, FlightState, PowerModel, PowerModelConfig};
 use serde::{Deserialize, Serialize};
+
+/// Which limit bounded the commanded acceleration in a step.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BindingLimit {
+    /// Nothing: the command was flown as asked.
+    #[default]
+    None,
+    /// The power the bus could deliver.
+    Power,
+    /// The tilt limit.
+    Tilt,
+}
 
 /// Airframe and controller parameters. Defaults: the AEPS paper's 0.9 kg UAV,
 /// 347 x 283 x 107 mm, with the Liu et al. 2017 power model.
@@ -377,80 +390,6 @@ pub fn quat_mul(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
         aw * bz + ax * by - ay * bx + az * bw,
         aw * bw - ax * bx - ay * by - az * bz,
     ]
-}
-
-/// The reference state at time `t_s` along a trajectory (cubic Hermite in position
-/// from the knots' positions and velocities, linear in acceleration); holds the last
-/// knot (at rest there) after the end.
-#[must_use]
-pub fn sample_trajectory(knots: &[Knot], t_s: f64) -> Option<Knot> {
-    let first = knots.first()?;
-    let last = knots.last()?;
-    if t_s <= first.t_s {
-        return Some(*first);
-    }
-    if t_s >= last.t_s {
-        return Some(Knot {
-            t_s,
-            position: last.position,
-            velocity: last.velocity,
-            acceleration: Vec3::ZERO,
-        });
-    }
-    let (a, b) = interval_at(knots, t_s)?;
-    let h = b.t_s - a.t_s;
-    if h <= 0.0 {
-        return Some(*b);
-    }
-    let s = (t_s - a.t_s) / h;
-    let (s2, s3) = (s * s, s * s * s);
-    let h00 = 2.0 * s3 - 3.0 * s2 + 1.0;
-    let h10 = s3 - 2.0 * s2 + s;
-    let h01 = -2.0 * s3 + 3.0 * s2;
-    let h11 = s3 - s2;
-    let position =
-        a.position * h00 + a.velocity * (h10 * h) + b.position * h01 + b.velocity * (h11 * h);
-    let d00 = (6.0 * s2 - 6.0 * s) / h;
-    let d10 = 3.0 * s2 - 4.0 * s + 1.0;
-    let d01 = (-6.0 * s2 + 6.0 * s) / h;
-    let d11 = 3.0 * s2 - 2.0 * s;
-    let velocity = a.position * d00 + a.velocity * d10 + b.position * d01 + b.velocity * d11;
-    let acceleration = a.acceleration * (1.0 - s) + b.acceleration * s;
-    Some(Knot {
-        t_s,
-        position,
-        velocity,
-        acceleration,
-    })
-}
-
-/// The jerk (m/s^3) of the reference [`sample_trajectory`] gives at `t_s`: its
-/// acceleration is linear between knots, so this is the slope on the knot interval
-/// that holds `t_s`. Zero before the first knot, after the last and for an empty or
-/// single-knot plan.
-#[must_use]
-pub fn sample_jerk(knots: &[Knot], t_s: f64) -> Vec3 {
-    let (Some(first), Some(last)) = (knots.first(), knots.last()) else {
-        return Vec3::ZERO;
-    };
-    if t_s < first.t_s || t_s >= last.t_s {
-        return Vec3::ZERO;
-    }
-    match interval_at(knots, t_s) {
-        Some((a, b)) if b.t_s > a.t_s => (b.acceleration - a.acceleration) / (b.t_s - a.t_s),
-        _ => Vec3::ZERO,
-    }
-}
-
-/// The knot interval `[knots[k], knots[k + 1]]` that holds `t_s` (the first or last
-/// interval outside the plan's span); None for fewer than two knots.
-fn interval_at(knots: &[Knot], t_s: f64) -> Option<(&Knot, &Knot)> {
-    let last = knots.len().checked_sub(2)?;
-    let k = knots
-        .partition_point(|k| k.t_s <= t_s)
-        .saturating_sub(1)
-        .min(last);
-    Some((&knots[k], &knots[k + 1]))
 }
 
 #[cfg(test)]

@@ -4,7 +4,7 @@
 //! (ENU, metres). A [`PatrolRoute`] is a polyline at patrol altitude along street
 //! centerlines that starts at a corner intersection and turns at intersections.
 
-use crate::noise::{entity_rng, stream};
+use crate::seeds::noise::{entity_rng, stream};
 use crate::world::{WorldConfig, WorldError};
 use rand::Rng;
 

@@ -1,0 +1,3 @@
+//! Flight: the UAV model and its controller ([`uav`]), limited by the power the bus
+//! delivers.
+pub mod uav;
