@@ -29,25 +29,23 @@ use aeps_core::predictor::{
     check_inputs, knot_features, summarize,
 };
 use burn::Tensor;
-use burn::config::Config;
-use burn::grad_clipping::GradientClippingConfig;
 use burn::module::{Module, Param};
-use burn::optim::{AdamConfig, GradientsParams};
 use burn::tensor::Device;
 use burn::tensor::activation::softplus;
 use rand::seq::SliceRandom;
+use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::NnError;
-use crate::dataset::{Dataset, Label, SplitConfig};
+use crate::dataset::{Dataset, Label};
 use crate::kernel::{DenseLayer, KernelOp, LANES, Lane, LaneKernel, MAX_WIDTH, dispatch};
 use crate::layout::ParamLayout;
-use crate::model_file::{self, ModelKind, NamedTensor};
-use crate::normalization::Normalization;
+use crate::model_file::{self, ModelKind, ModelMeta, NamedTensor, StoredModel};
 use crate::rng::{Stream, rng_for, std_normal};
 use crate::training::{
-    EarlyStopping, LOG_VAR_MAX, LOG_VAR_MIN, TrainReport, batch_count, gaussian_nll, scalar,
-    single_threaded, tensor1, tensor2, to_vec,
+    self, LOG_VAR_MAX, LOG_VAR_MIN, Schedule, TrainConfig, TrainReport, Trainable, Trainee,
+    TrainingSets, batch_count, check_at_least_one, check_fraction, check_non_negative,
+    check_positive, gaussian_nll, scalar, single_threaded, tensor1, tensor2, to_vec,
 };
 
 /// Most Monte Carlo weight sets a predictor draws.
@@ -116,14 +114,6 @@ impl Default for BnnTrainConfig {
     }
 }
 
-fn positive(field: &'static str, v: f64) -> Result<(), NnError> {
-    if v.is_finite() && v > 0.0 {
-        Ok(())
-    } else {
-        Err(NnError::config(field, "a finite number > 0", v))
-    }
-}
-
 impl BnnTrainConfig {
     /// Check every field.
     pub fn check(&self) -> Result<(), NnError> {
@@ -134,92 +124,42 @@ impl BnnTrainConfig {
                 format!("{:?}", self.hidden),
             ));
         }
-        positive("learning_rate", self.learning_rate)?;
-        positive("prior_std", self.prior_std)?;
-        positive("init_posterior_std", self.init_posterior_std)?;
-        if !(self.kl_weight.is_finite() && self.kl_weight >= 0.0) {
-            return Err(NnError::config(
-                "kl_weight",
-                "a finite number >= 0",
-                self.kl_weight,
-            ));
-        }
-        if !(self.grad_clip_norm.is_finite() && self.grad_clip_norm >= 0.0) {
-            return Err(NnError::config(
-                "grad_clip_norm",
-                "a finite number >= 0",
-                self.grad_clip_norm,
-            ));
-        }
-        if self.batch_size == 0 {
-            return Err(NnError::config("batch_size", ">= 1", 0));
-        }
-        if self.max_epochs == 0 {
-            return Err(NnError::config("max_epochs", ">= 1", 0));
-        }
+        check_positive("learning_rate", self.learning_rate)?;
+        check_positive("prior_std", self.prior_std)?;
+        check_positive("init_posterior_std", self.init_posterior_std)?;
+        check_non_negative("kl_weight", self.kl_weight)?;
+        check_non_negative("grad_clip_norm", self.grad_clip_norm)?;
+        check_at_least_one("batch_size", self.batch_size)?;
+        check_at_least_one("max_epochs", self.max_epochs)?;
         if !(1..=MAX_MC_SAMPLES).contains(&self.mc_samples) {
             return Err(NnError::config("mc_samples", "in 1..=256", self.mc_samples));
         }
-        if !(self.validation_fraction > 0.0 && self.validation_fraction < 1.0) {
-            return Err(NnError::config(
-                "validation_fraction",
-                "in (0, 1)",
-                self.validation_fraction,
-            ));
-        }
-        Ok(())
+        check_fraction("validation_fraction", self.validation_fraction)
     }
 
-    fn burn_config(&self) -> BnnConfig {
-        BnnConfig::new(NUM_FEATURES, self.hidden.clone(), self.seed)
-            .with_learning_rate(self.learning_rate)
-            .with_grad_clip_norm(self.grad_clip_norm)
-            .with_batch_size(self.batch_size)
-            .with_max_epochs(self.max_epochs)
-            .with_patience(self.patience)
-            .with_plateau_patience(self.plateau_patience)
-            .with_prior_std(self.prior_std)
-            .with_init_posterior_std(self.init_posterior_std)
-            .with_kl_weight(self.kl_weight)
+    /// The flat parameter vector of the network.
+    fn layout(&self) -> ParamLayout {
+        ParamLayout::mlp(NUM_FEATURES, &self.hidden, 2)
     }
 }
 
-/// The burn configuration of the network and its training (seed included).
-#[derive(Config, Debug)]
-pub(crate) struct BnnConfig {
-    /// Input features.
-    pub n_inputs: usize,
-    /// Hidden widths.
-    pub hidden: Vec<usize>,
-    /// Seed.
-    pub seed: u64,
-    /// Adam learning rate.
-    #[config(default = 0.01)]
-    pub learning_rate: f64,
-    /// Gradient clipping norm (0: off).
-    #[config(default = 1.0)]
-    pub grad_clip_norm: f64,
-    /// Batch size.
-    #[config(default = 1100)]
-    pub batch_size: usize,
-    /// Most epochs.
-    #[config(default = 2000)]
-    pub max_epochs: usize,
-    /// Early-stopping patience (epochs).
-    #[config(default = 300)]
-    pub patience: usize,
-    /// Learning-rate plateau patience (epochs, 0: off).
-    #[config(default = 0)]
-    pub plateau_patience: usize,
-    /// Prior standard deviation.
-    #[config(default = 1.0)]
-    pub prior_std: f64,
-    /// Initial posterior standard deviation.
-    #[config(default = 1e-3)]
-    pub init_posterior_std: f64,
-    /// KL weight.
-    #[config(default = 1.0)]
-    pub kl_weight: f64,
+impl TrainConfig for BnnTrainConfig {
+    fn check_all(&self) -> Result<(), NnError> {
+        self.check()
+    }
+
+    fn schedule(&self) -> Schedule {
+        Schedule {
+            label: self.label,
+            seed: self.seed,
+            learning_rate: self.learning_rate,
+            grad_clip_norm: self.grad_clip_norm,
+            max_epochs: self.max_epochs,
+            patience: self.patience,
+            plateau_patience: self.plateau_patience,
+            validation_fraction: self.validation_fraction,
+        }
+    }
 }
 
 /// The trainable posterior: flat vectors of weight means and `rho`
@@ -235,21 +175,14 @@ fn inverse_softplus(y: f64) -> f64 {
     y + (-(-y).exp_m1()).ln()
 }
 
-impl BnnConfig {
-    pub(crate) fn layout(&self) -> ParamLayout {
-        ParamLayout::mlp(self.n_inputs, &self.hidden, 2)
-    }
-
-    /// The initial posterior: He-normal means, zero biases, `softplus(rho) =
-    /// init_posterior_std`, drawn from the `Init` stream of the seed.
-    pub(crate) fn init(&self, device: &Device) -> BnnModel {
-        let layout = self.layout();
-        let mu = layout.init(&mut rng_for(self.seed, Stream::Init));
-        let rho = vec![inverse_softplus(self.init_posterior_std) as f32; layout.len];
-        BnnModel {
-            mu: Param::from_tensor(tensor1(mu, device).require_grad()),
-            rho: Param::from_tensor(tensor1(rho, device).require_grad()),
-        }
+/// The initial posterior: He-normal means, zero biases, `softplus(rho) =
+/// init_posterior_std`, drawn from the `Init` stream of the seed.
+fn init_posterior(cfg: &BnnTrainConfig, layout: &ParamLayout, device: &Device) -> BnnModel {
+    let mu = layout.init(&mut rng_for(cfg.seed, Stream::Init));
+    let rho = vec![inverse_softplus(cfg.init_posterior_std) as f32; layout.len];
+    BnnModel {
+        mu: Param::from_tensor(tensor1(mu, device).require_grad()),
+        rho: Param::from_tensor(tensor1(rho, device).require_grad()),
     }
 }
 
@@ -261,7 +194,7 @@ fn kl_to_prior(mu: Tensor<1>, sigma: Tensor<1>, prior_std: f64) -> Tensor<1> {
     t.sum().add_scalar(n * (prior_std.ln() - 0.5))
 }
 
-/// Standardized inputs (row-major `[n][NUM_FEATURES]`) of features.
+/// Raw inputs (row-major `[n][NUM_FEATURES]`) of features.
 fn feature_rows<'a>(features: impl Iterator<Item = &'a KnotFeatures>) -> Vec<f64> {
     features.flat_map(|f| f.to_array()).collect()
 }
@@ -273,13 +206,7 @@ pub fn train_bnn(
     data: &Dataset,
     cfg: &BnnTrainConfig,
 ) -> Result<(BnnPredictor, TrainReport), NnError> {
-    cfg.check()?;
-    let split = data.split(&SplitConfig {
-        seed: cfg.seed,
-        validation_fraction: cfg.validation_fraction,
-        test_fraction: 0.0,
-    })?;
-    train_inner(&split.train, &split.validation, cfg, data.hash())
+    training::train_split(data, cfg)
 }
 
 /// Train a Bayesian MLP on `train`, early-stopping on `validation`. The model file
@@ -289,176 +216,157 @@ pub fn train_bnn_with_validation(
     validation: &Dataset,
     cfg: &BnnTrainConfig,
 ) -> Result<(BnnPredictor, TrainReport), NnError> {
-    cfg.check()?;
-    let hash = crate::dataset::union_hash(train, validation)?;
-    train_inner(train, validation, cfg, hash)
+    training::train_with_validation(train, validation, cfg)
 }
 
-fn train_inner(
-    train: &Dataset,
-    validation: &Dataset,
-    cfg: &BnnTrainConfig,
-    dataset_hash: String,
-) -> Result<(BnnPredictor, TrainReport), NnError> {
-    if train.is_empty() || validation.is_empty() {
-        return Err(NnError::Dataset(format!(
-            "training needs samples in both sets, got {} training and {} validation",
-            train.len(),
-            validation.len()
-        )));
+/// A batch of standardized samples: inputs `[m, NUM_FEATURES]`, targets `[m, 1]`, `m`.
+type Batch = (Tensor<2>, Tensor<2>, usize);
+
+/// A Bayesian MLP in training: the standardized data, the batch order and the
+/// weight-noise stream.
+pub(crate) struct BnnTrainee {
+    layout: ParamLayout,
+    device: Device,
+    xs: Vec<f32>,
+    ys: Vec<f32>,
+    x_all: Tensor<2>,
+    y_all: Tensor<2>,
+    x_val: Tensor<2>,
+    y_val: Tensor<2>,
+    n_batches: usize,
+    order: Vec<usize>,
+    batch_rng: ChaCha8Rng,
+    noise_rng: ChaCha8Rng,
+    prior_std: f64,
+    kl_scale: f64,
+}
+
+impl Trainee for BnnTrainee {
+    type Module = BnnModel;
+    type Batch = Batch;
+    /// Posterior means and rhos.
+    type Weights = (Vec<f32>, Vec<f32>);
+
+    /// `round(n / batch_size)` equal batches of samples reshuffled each epoch (one
+    /// batch of every sample, unshuffled, when that is 1).
+    fn epoch_batches(&mut self) -> Vec<Batch> {
+        let n = self.ys.len();
+        if self.n_batches == 1 {
+            return vec![(self.x_all.clone(), self.y_all.clone(), n)];
+        }
+        self.order.shuffle(&mut self.batch_rng);
+        self.order
+            .chunks(n.div_ceil(self.n_batches))
+            .map(|idx| {
+                let bx: Vec<f32> = idx
+                    .iter()
+                    .flat_map(|&i| {
+                        self.xs[i * NUM_FEATURES..(i + 1) * NUM_FEATURES]
+                            .iter()
+                            .copied()
+                    })
+                    .collect();
+                let by: Vec<f32> = idx.iter().map(|&i| self.ys[i]).collect();
+                let m = idx.len();
+                (
+                    tensor2(bx, m, NUM_FEATURES, &self.device),
+                    tensor2(by, m, 1, &self.device),
+                    m,
+                )
+            })
+            .collect()
     }
-    let bc = cfg.burn_config();
-    let label = cfg.label;
-    let x_raw = feature_rows(train.samples().iter().map(|s| &s.features));
-    let y_raw: Vec<f64> = train.samples().iter().map(|s| label.value(s)).collect();
-    let norm = Normalization::fit(&x_raw, NUM_FEATURES, &y_raw);
-    let (mu, rho, report) = single_threaded(|| {
-        let xv_raw = feature_rows(validation.samples().iter().map(|s| &s.features));
-        let yv_raw: Vec<f64> = validation
-            .samples()
-            .iter()
-            .map(|s| label.value(s))
+
+    /// Gaussian NLL under one weight draw plus the weighted KL term.
+    fn batch_loss(&mut self, model: &BnnModel, (bx, by, m): Batch) -> (Tensor<1>, usize) {
+        let eps: Vec<f32> = (0..self.layout.len)
+            .map(|_| std_normal(&mut self.noise_rng) as f32)
             .collect();
-        run_training(&bc, &norm, (&x_raw, &y_raw), (&xv_raw, &yv_raw))
-    })??;
-    let report = TrainReport {
-        dataset_hash: dataset_hash.clone(),
-        ..report
-    };
-    let p = BnnPredictor::from_parts(cfg.clone(), norm, mu, rho, dataset_hash)
-        .map_err(NnError::Training)?;
-    Ok((p, report))
-}
-
-fn normalized(norm: &Normalization, x: &[f64], y: &[f64]) -> (Vec<f32>, Vec<f32>) {
-    let xs = x
-        .iter()
-        .enumerate()
-        .map(|(k, &v)| norm.input(k % NUM_FEATURES, v))
-        .collect();
-    let ys = y.iter().map(|&v| norm.target(v)).collect();
-    (xs, ys)
-}
-
-type Trained = (Vec<f32>, Vec<f32>, TrainReport);
-
-fn run_training(
-    bc: &BnnConfig,
-    norm: &Normalization,
-    (x_raw, y_raw): (&[f64], &[f64]),
-    (xv_raw, yv_raw): (&[f64], &[f64]),
-) -> Result<Trained, NnError> {
-    let device = Device::flex().autodiff();
-    let inner = Device::flex();
-    let layout = bc.layout();
-    let n = y_raw.len();
-    let (xs, ys) = normalized(norm, x_raw, y_raw);
-    let (xvs, yvs) = normalized(norm, xv_raw, yv_raw);
-    let x_val = tensor2(xvs, yv_raw.len(), NUM_FEATURES, &inner);
-    let y_val = tensor2(yvs, yv_raw.len(), 1, &inner);
-    let n_batches = batch_count(n, bc.batch_size);
-    let full_batch = n_batches == 1;
-    let x_all = tensor2(xs.clone(), n, NUM_FEATURES, &device);
-    let y_all = tensor2(ys.clone(), n, 1, &device);
-
-    let mut model = bc.init(&device);
-    let mut optim = AdamConfig::new()
-        .with_epsilon(1e-8)
-        .with_grad_clipping(
-            (bc.grad_clip_norm > 0.0)
-                .then_some(GradientClippingConfig::Norm(bc.grad_clip_norm as f32)),
-        )
-        .init();
-    let mut batch_rng = rng_for(bc.seed, Stream::Batches);
-    let mut noise_rng = rng_for(bc.seed, Stream::WeightNoise);
-    let mut order: Vec<usize> = (0..n).collect();
-    let kl_scale = bc.kl_weight / n as f64;
-    let mut stop = EarlyStopping::new(bc.learning_rate, bc.patience, bc.plateau_patience);
-    let (mut best_mu, mut best_rho) = (Vec::new(), Vec::new());
-    let (mut train_hist, mut val_hist) = (Vec::new(), Vec::new());
-    let mut epochs = 0;
-    for epoch in 1..=bc.max_epochs {
-        epochs = epoch;
-        let batches: Vec<(Tensor<2>, Tensor<2>, usize)> = if full_batch {
-            vec![(x_all.clone(), y_all.clone(), n)]
-        } else {
-            order.shuffle(&mut batch_rng);
-            order
-                .chunks(n.div_ceil(n_batches))
-                .map(|idx| {
-                    let bx: Vec<f32> = idx
-                        .iter()
-                        .flat_map(|&i| xs[i * NUM_FEATURES..(i + 1) * NUM_FEATURES].iter().copied())
-                        .collect();
-                    let by: Vec<f32> = idx.iter().map(|&i| ys[i]).collect();
-                    let m = idx.len();
-                    (
-                        tensor2(bx, m, NUM_FEATURES, &device),
-                        tensor2(by, m, 1, &device),
-                        m,
-                    )
-                })
-                .collect()
-        };
-        let mut epoch_loss = 0.0;
-        for (bx, by, m) in batches {
-            let eps: Vec<f32> = (0..layout.len)
-                .map(|_| std_normal(&mut noise_rng) as f32)
-                .collect();
-            let eps = tensor1(eps, &device);
-            let mu = model.mu.val();
-            let sigma = softplus(model.rho.val(), 1.0);
-            let w = mu.clone() + sigma.clone() * eps;
-            let out = layout.mlp_forward(&w, bx);
-            let loss =
-                gaussian_nll(out, by) + kl_to_prior(mu, sigma, bc.prior_std).mul_scalar(kl_scale);
-            epoch_loss += scalar(loss.clone())? * m as f64;
-            let grads = GradientsParams::from_grads(loss.backward(), &model);
-            model = optim.step(stop.lr, model, grads);
-        }
-        let train_loss = epoch_loss / n as f64;
-        let mu_inner = model.mu.val().inner();
-        let val_loss = scalar(gaussian_nll(
-            layout.mlp_forward(&mu_inner, x_val.clone()),
-            y_val.clone(),
-        ))?;
-        if !(train_loss.is_finite() && val_loss.is_finite()) {
-            return Err(NnError::Training(format!(
-                "loss became non-finite at epoch {epoch} (train {train_loss}, validation {val_loss}); lower learning_rate"
-            )));
-        }
-        train_hist.push(train_loss);
-        val_hist.push(val_loss);
-        if stop.record(epoch, val_loss) {
-            best_mu = to_vec(mu_inner)?;
-            best_rho = to_vec(model.rho.val().inner())?;
-        }
-        if stop.should_stop(epoch) {
-            break;
-        }
+        let eps = tensor1(eps, &self.device);
+        let mu = model.mu.val();
+        let sigma = softplus(model.rho.val(), 1.0);
+        let w = mu.clone() + sigma.clone() * eps;
+        let out = self.layout.mlp_forward(&w, bx);
+        let loss = gaussian_nll(out, by)
+            + kl_to_prior(mu, sigma, self.prior_std).mul_scalar(self.kl_scale);
+        (loss, m)
     }
-    let report = TrainReport {
-        epochs,
-        best_epoch: stop.best_epoch,
-        stopped_early: epochs < bc.max_epochs,
-        best_validation_loss: stop.best,
-        train_loss: train_hist,
-        validation_loss: val_hist,
-        train_samples: n,
-        validation_samples: yv_raw.len(),
-        dataset_hash: String::new(),
-    };
-    Ok((best_mu, best_rho, report))
+
+    /// Gaussian NLL of the mean weights.
+    fn validation_loss(&self, model: &BnnModel) -> Result<f64, NnError> {
+        let mu = model.mu.val().inner();
+        scalar(gaussian_nll(
+            self.layout.mlp_forward(&mu, self.x_val.clone()),
+            self.y_val.clone(),
+        ))
+    }
+
+    fn weights(&self, model: &BnnModel) -> Result<Self::Weights, NnError> {
+        Ok((
+            to_vec(model.mu.val().inner())?,
+            to_vec(model.rho.val().inner())?,
+        ))
+    }
+
+    fn samples(&self) -> (usize, usize) {
+        let [n_val, _] = self.y_val.dims();
+        (self.ys.len(), n_val)
+    }
+}
+
+impl Trainable for BnnPredictor {
+    const INPUTS: usize = NUM_FEATURES;
+    type Trainee = BnnTrainee;
+
+    fn input_rows(data: &Dataset) -> Vec<f64> {
+        feature_rows(data.samples().iter().map(|s| &s.features))
+    }
+
+    fn trainee(
+        sets: &TrainingSets<'_, BnnTrainConfig>,
+        device: &Device,
+        inner: &Device,
+    ) -> Result<(BnnTrainee, BnnModel), NnError> {
+        let cfg = sets.config;
+        let norm = sets.normalization;
+        let layout = cfg.layout();
+        let n = sets.targets.len();
+        let (xs, ys) = (norm.inputs(sets.inputs), norm.targets(sets.targets));
+        let validation = sets.validation.samples();
+        let xv_raw = feature_rows(validation.iter().map(|s| &s.features));
+        let yv_raw: Vec<f64> = validation.iter().map(|s| cfg.label.value(s)).collect();
+        let nv = yv_raw.len();
+        let x_val = tensor2(norm.inputs(&xv_raw), nv, NUM_FEATURES, inner);
+        let y_val = tensor2(norm.targets(&yv_raw), nv, 1, inner);
+        let x_all = tensor2(xs.clone(), n, NUM_FEATURES, device);
+        let y_all = tensor2(ys.clone(), n, 1, device);
+        let model = init_posterior(cfg, &layout, device);
+        let trainee = BnnTrainee {
+            layout,
+            device: device.clone(),
+            xs,
+            ys,
+            x_all,
+            y_all,
+            x_val,
+            y_val,
+            n_batches: batch_count(n, cfg.batch_size),
+            order: (0..n).collect(),
+            batch_rng: rng_for(cfg.seed, Stream::Batches),
+            noise_rng: rng_for(cfg.seed, Stream::WeightNoise),
+            prior_std: cfg.prior_std,
+            kl_scale: cfg.kl_weight / n as f64,
+        };
+        Ok((trainee, model))
+    }
 }
 
 /// A trained Bayesian MLP with its Monte Carlo weight sets drawn.
 #[derive(Clone, Debug)]
 pub struct BnnPredictor {
-    config: BnnTrainConfig,
-    normalization: Normalization,
+    meta: ModelMeta<BnnTrainConfig>,
     mu: Vec<f32>,
     rho: Vec<f32>,
-    dataset_hash: String,
     layout: ParamLayout,
     /// The sampled weight sets, flat (as `mu`), for the burn reference pass.
     sampled: Vec<Vec<f32>>,
@@ -470,17 +378,46 @@ fn softplus_f64(x: f64) -> f64 {
     if x > 20.0 { x } else { x.exp().ln_1p() }
 }
 
-impl BnnPredictor {
+impl StoredModel for BnnPredictor {
+    const KIND: ModelKind = ModelKind::Bnn;
+    type Config = BnnTrainConfig;
+    /// Posterior means and rhos.
+    type Weights = (Vec<f32>, Vec<f32>);
+
+    fn check_config(config: &BnnTrainConfig) -> Result<(), NnError> {
+        config.check()
+    }
+
+    fn meta(&self) -> &ModelMeta<BnnTrainConfig> {
+        &self.meta
+    }
+
+    fn tensors(&self) -> Vec<NamedTensor> {
+        vec![
+            NamedTensor::new("mu", vec![self.layout.len], self.mu.clone()),
+            NamedTensor::new("rho", vec![self.layout.len], self.rho.clone()),
+        ]
+    }
+
+    fn take_weights(
+        path: &Path,
+        config: &BnnTrainConfig,
+        tensors: &mut Vec<NamedTensor>,
+    ) -> Result<Self::Weights, NnError> {
+        let len = config.layout().len;
+        let rho = model_file::take_tensor(path, tensors, "rho", &[len])?;
+        let mu = model_file::take_tensor(path, tensors, "mu", &[len])?;
+        Ok((mu, rho))
+    }
+
     /// Build from the posterior parameters; draws the Monte Carlo weight sets from the
-    /// `Predictive` stream of `config.seed`. Errors name the inconsistent part.
-    pub(crate) fn from_parts(
-        config: BnnTrainConfig,
-        normalization: Normalization,
-        mu: Vec<f32>,
-        rho: Vec<f32>,
-        dataset_hash: String,
+    /// `Predictive` stream of `config.seed`.
+    fn from_parts(
+        meta: ModelMeta<BnnTrainConfig>,
+        (mu, rho): Self::Weights,
     ) -> Result<Self, String> {
-        let layout = ParamLayout::mlp(NUM_FEATURES, &config.hidden, 2);
+        let config = &meta.config;
+        let layout = config.layout();
         if mu.len() != layout.len || rho.len() != layout.len {
             return Err(format!(
                 "posterior has {} means and {} rhos, the network needs {}",
@@ -492,7 +429,7 @@ impl BnnPredictor {
         if !mu.iter().chain(&rho).all(|v| v.is_finite()) {
             return Err("posterior holds a non-finite value".into());
         }
-        normalization.check(NUM_FEATURES)?;
+        meta.normalization.check(NUM_FEATURES)?;
         let mut rng = rng_for(config.seed, Stream::Predictive);
         let sigma: Vec<f64> = rho.iter().map(|&r| softplus_f64(f64::from(r))).collect();
         let sampled: Vec<Vec<f32>> = (0..config.mc_samples)
@@ -505,74 +442,45 @@ impl BnnPredictor {
             .collect();
         let sets = sampled.iter().map(|w| layout.mlp_kernel(w)).collect();
         Ok(BnnPredictor {
-            config,
-            normalization,
+            meta,
             mu,
             rho,
-            dataset_hash,
             layout,
             sampled,
             sets,
         })
     }
+}
 
+impl BnnPredictor {
     /// The hyperparameters it was trained with.
     #[must_use]
     pub fn config(&self) -> &BnnTrainConfig {
-        &self.config
+        &self.meta.config
     }
 
     /// SHA-256 of the canonical CSV of the dataset it was trained on.
     #[must_use]
     pub fn dataset_hash(&self) -> &str {
-        &self.dataset_hash
+        &self.meta.dataset_hash
     }
 
     /// SHA-256 (hex) of the posterior parameters' bytes: equal digests mean
     /// bit-identical weights.
     #[must_use]
     pub fn weights_sha256(&self) -> String {
-        model_file::tensors_sha256(&self.tensors())
-    }
-
-    fn tensors(&self) -> Vec<NamedTensor> {
-        vec![
-            NamedTensor::new("mu", vec![self.layout.len], self.mu.clone()),
-            NamedTensor::new("rho", vec![self.layout.len], self.rho.clone()),
-        ]
+        model_file::weights_sha256(self)
     }
 
     /// Save as one versioned JSON model file (see [`crate::model_file`]).
     pub fn save(&self, path: impl AsRef<Path>) -> Result<(), NnError> {
-        model_file::write(
-            path.as_ref(),
-            ModelKind::Bnn,
-            &self.config,
-            &self.normalization,
-            &self.dataset_hash,
-            self.tensors(),
-        )
+        model_file::save(self, path.as_ref())
     }
 
     /// Load a model file written by [`Self::save`]; every inconsistency is an error
     /// naming the file.
     pub fn load(path: impl AsRef<Path>) -> Result<Self, NnError> {
-        let path = path.as_ref();
-        let f = model_file::read::<BnnTrainConfig>(path, ModelKind::Bnn)?;
-        let corrupt = |detail: String| NnError::Corrupt {
-            path: path.to_path_buf(),
-            detail,
-        };
-        f.config
-            .check()
-            .map_err(|e| corrupt(format!("invalid config: {e}")))?;
-        let len = ParamLayout::mlp(NUM_FEATURES, &f.config.hidden, 2).len;
-        let mut tensors = f.tensors;
-        let rho = model_file::take_tensor(path, &mut tensors, "rho", &[len])?;
-        let mu = model_file::take_tensor(path, &mut tensors, "mu", &[len])?;
-        model_file::no_extra_tensors(path, &tensors)?;
-        BnnPredictor::from_parts(f.config, f.normalization, mu, rho, f.dataset_hash)
-            .map_err(corrupt)
+        model_file::load(path.as_ref())
     }
 
     /// Predict from features directly (one estimate per feature row into `out`).
@@ -615,7 +523,7 @@ impl BnnPredictor {
         let mut x = [[0.0f32; LANES]; NUM_FEATURES];
         for (l, f) in block.iter().enumerate() {
             for (c, v) in f.to_array().into_iter().enumerate() {
-                x[c][l] = self.normalization.input(c, v);
+                x[c][l] = self.meta.normalization.input(c, v);
             }
         }
         x
@@ -633,15 +541,10 @@ impl BnnPredictor {
     pub fn network_outputs_burn(&self, features: &[KnotFeatures]) -> Result<Vec<f32>, NnError> {
         let n = features.len();
         let device = Device::flex();
-        let x: Vec<f32> = features
-            .iter()
-            .flat_map(|f| {
-                f.to_array()
-                    .into_iter()
-                    .enumerate()
-                    .map(|(c, v)| self.normalization.input(c, v))
-            })
-            .collect();
+        let x = self
+            .meta
+            .normalization
+            .inputs(&feature_rows(features.iter()));
         single_threaded(|| {
             let x = tensor2(x, n, NUM_FEATURES, &device);
             let mut all = Vec::with_capacity(self.sampled.len() * n * 2);
@@ -666,7 +569,8 @@ impl KernelOp for PredictOp<'_> {
     fn run<K: LaneKernel>(self, kernel: K) {
         let p = self.p;
         let s_inv = 1.0 / p.sets.len() as f64;
-        let (ym, ys) = (p.normalization.target_mean, p.normalization.target_std);
+        let norm = &p.meta.normalization;
+        let (ym, ys) = (norm.target_mean, norm.target_std);
         for (fblock, oblock) in self.features.chunks(LANES).zip(self.out.chunks_mut(LANES)) {
             let x = p.input_lanes(fblock);
             let (mut sm, mut sm2, mut sv) = ([0.0f64; LANES], [0.0f64; LANES], [0.0f64; LANES]);
@@ -743,6 +647,7 @@ impl PowerPredictor for BnnPredictor {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::normalization::Normalization;
 
     #[test]
     fn portable_and_dispatched_kernels_agree() {
@@ -750,7 +655,7 @@ mod tests {
             mc_samples: 3,
             ..BnnTrainConfig::default()
         };
-        let layout = ParamLayout::mlp(NUM_FEATURES, &cfg.hidden, 2);
+        let layout = cfg.layout();
         let mut rng = rng_for(9, Stream::Init);
         let mu: Vec<f32> = (0..layout.len)
             .map(|_| (0.3 * std_normal(&mut rng)) as f32)
@@ -762,7 +667,12 @@ mod tests {
             target_mean: 80.0,
             target_std: 20.0,
         };
-        let p = BnnPredictor::from_parts(cfg, norm, mu, rho, String::new()).unwrap();
+        let meta = ModelMeta {
+            config: cfg,
+            normalization: norm,
+            dataset_hash: String::new(),
+        };
+        let p = BnnPredictor::from_parts(meta, (mu, rho)).unwrap();
         let features: Vec<KnotFeatures> = (0..21)
             .map(|i| {
                 let v = f64::from(i) * 0.3;

@@ -33,25 +33,24 @@ use aeps_core::predictor::{
 };
 use aeps_core::sample::PowerSample;
 use burn::Tensor;
-use burn::config::Config;
-use burn::grad_clipping::GradientClippingConfig;
 use burn::module::{Module, Param};
-use burn::optim::{AdamConfig, GradientsParams};
 use burn::tensor::Device;
 use burn::tensor::activation::relu;
 use rand::seq::SliceRandom;
+use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::NnError;
-use crate::dataset::{Dataset, Label, SplitConfig};
+use crate::dataset::{Dataset, Label};
 use crate::kernel::{DenseLayer, KernelOp, LANES, Lane, LaneKernel, MAX_WIDTH, dispatch};
 use crate::layout::ParamLayout;
-use crate::model_file::{self, ModelKind, NamedTensor};
+use crate::model_file::{self, ModelKind, ModelMeta, NamedTensor, StoredModel};
 use crate::normalization::Normalization;
 use crate::rng::{Stream, rng_for};
 use crate::training::{
-    EarlyStopping, LOG_VAR_MAX, LOG_VAR_MIN, TrainReport, batch_count, gaussian_nll, scalar,
-    single_threaded, tensor1, tensor2, to_vec,
+    self, LOG_VAR_MAX, LOG_VAR_MIN, Schedule, TrainConfig, TrainReport, Trainable, Trainee,
+    TrainingSets, batch_count, check_at_least_one, check_fraction, check_non_negative,
+    check_positive, gaussian_nll, scalar, single_threaded, tensor1, tensor2, to_vec,
 };
 
 /// Node inputs: the knot features, the distance along the path from the first knot
@@ -117,76 +116,36 @@ impl GnnTrainConfig {
         if self.rounds > 16 {
             return Err(NnError::config("rounds", "in 0..=16", self.rounds));
         }
-        if !(self.learning_rate.is_finite() && self.learning_rate > 0.0) {
-            return Err(NnError::config(
-                "learning_rate",
-                "a finite number > 0",
-                self.learning_rate,
-            ));
-        }
-        if !(self.grad_clip_norm.is_finite() && self.grad_clip_norm >= 0.0) {
-            return Err(NnError::config(
-                "grad_clip_norm",
-                "a finite number >= 0",
-                self.grad_clip_norm,
-            ));
-        }
-        if self.batch_size == 0 {
-            return Err(NnError::config("batch_size", ">= 1", 0));
-        }
-        if self.max_epochs == 0 {
-            return Err(NnError::config("max_epochs", ">= 1", 0));
-        }
-        if !(self.validation_fraction > 0.0 && self.validation_fraction < 1.0) {
-            return Err(NnError::config(
-                "validation_fraction",
-                "in (0, 1)",
-                self.validation_fraction,
-            ));
-        }
-        Ok(())
+        check_positive("learning_rate", self.learning_rate)?;
+        check_non_negative("grad_clip_norm", self.grad_clip_norm)?;
+        check_at_least_one("batch_size", self.batch_size)?;
+        check_at_least_one("max_epochs", self.max_epochs)?;
+        check_fraction("validation_fraction", self.validation_fraction)
     }
 
-    fn burn_config(&self) -> GnnConfig {
-        GnnConfig::new(GNN_INPUTS, self.hidden, self.rounds, self.seed)
-            .with_learning_rate(self.learning_rate)
-            .with_grad_clip_norm(self.grad_clip_norm)
-            .with_batch_size(self.batch_size)
-            .with_max_epochs(self.max_epochs)
-            .with_patience(self.patience)
-            .with_plateau_patience(self.plateau_patience)
+    /// The layers of the network.
+    fn layout(&self) -> GnnLayout {
+        GnnLayout::new(GNN_INPUTS, self.hidden, self.rounds)
     }
 }
 
-/// The burn configuration of the network and its training (seed included).
-#[derive(Config, Debug)]
-pub(crate) struct GnnConfig {
-    /// Node inputs.
-    pub n_inputs: usize,
-    /// Hidden width.
-    pub hidden: usize,
-    /// Message-passing rounds.
-    pub rounds: usize,
-    /// Seed.
-    pub seed: u64,
-    /// Adam learning rate.
-    #[config(default = 0.005)]
-    pub learning_rate: f64,
-    /// Gradient clipping norm (0: off).
-    #[config(default = 1.0)]
-    pub grad_clip_norm: f64,
-    /// Knots per batch.
-    #[config(default = 1100)]
-    pub batch_size: usize,
-    /// Most epochs.
-    #[config(default = 2000)]
-    pub max_epochs: usize,
-    /// Early-stopping patience (epochs).
-    #[config(default = 300)]
-    pub patience: usize,
-    /// Learning-rate plateau patience (epochs, 0: off).
-    #[config(default = 0)]
-    pub plateau_patience: usize,
+impl TrainConfig for GnnTrainConfig {
+    fn check_all(&self) -> Result<(), NnError> {
+        self.check()
+    }
+
+    fn schedule(&self) -> Schedule {
+        Schedule {
+            label: self.label,
+            seed: self.seed,
+            learning_rate: self.learning_rate,
+            grad_clip_norm: self.grad_clip_norm,
+            max_epochs: self.max_epochs,
+            patience: self.patience,
+            plateau_patience: self.plateau_patience,
+            validation_fraction: self.validation_fraction,
+        }
+    }
 }
 
 /// The layers of the GNN in its flat parameter vector.
@@ -266,19 +225,11 @@ pub(crate) struct GnnModel {
     pub(crate) weights: Param<Tensor<1>>,
 }
 
-impl GnnConfig {
-    pub(crate) fn layout(&self) -> GnnLayout {
-        GnnLayout::new(self.n_inputs, self.hidden, self.rounds)
-    }
-    /// He-normal weights, zero biases, from the `Init` stream of the seed.
-    pub(crate) fn init(&self, device: &Device) -> GnnModel {
-        let w = self
-            .layout()
-            .params
-            .init(&mut rng_for(self.seed, Stream::Init));
-        GnnModel {
-            weights: Param::from_tensor(tensor1(w, device).require_grad()),
-        }
+/// He-normal weights, zero biases, from the `Init` stream of the seed.
+fn init_weights(seed: u64, layout: &GnnLayout, device: &Device) -> GnnModel {
+    let w = layout.params.init(&mut rng_for(seed, Stream::Init));
+    GnnModel {
+        weights: Param::from_tensor(tensor1(w, device).require_grad()),
     }
 }
 
@@ -380,13 +331,7 @@ pub fn train_gnn(
     data: &Dataset,
     cfg: &GnnTrainConfig,
 ) -> Result<(GnnPredictor, TrainReport), NnError> {
-    cfg.check()?;
-    let split = data.split(&SplitConfig {
-        seed: cfg.seed,
-        validation_fraction: cfg.validation_fraction,
-        test_fraction: 0.0,
-    })?;
-    train_inner(&split.train, &split.validation, cfg, data.hash())
+    training::train_split(data, cfg)
 }
 
 /// Train a GNN on `train`, early-stopping on `validation`. The model file records the
@@ -396,141 +341,122 @@ pub fn train_gnn_with_validation(
     validation: &Dataset,
     cfg: &GnnTrainConfig,
 ) -> Result<(GnnPredictor, TrainReport), NnError> {
-    cfg.check()?;
-    let hash = crate::dataset::union_hash(train, validation)?;
-    train_inner(train, validation, cfg, hash)
+    training::train_with_validation(train, validation, cfg)
 }
 
 fn graphs_of(data: &Dataset, label: Label, norm: &Normalization) -> Vec<Graph> {
     data.trajectories()
-        .map(|t| {
-            let raw = sample_inputs(t);
-            Graph {
-                x: raw
-                    .iter()
-                    .enumerate()
-                    .map(|(k, &v)| norm.input(k % GNN_INPUTS, v))
-                    .collect(),
-                y: t.iter().map(|s| norm.target(label.value(s))).collect(),
-            }
+        .map(|t| Graph {
+            x: norm.inputs(&sample_inputs(t)),
+            y: t.iter().map(|s| norm.target(label.value(s))).collect(),
         })
         .collect()
 }
 
-fn train_inner(
-    train: &Dataset,
-    validation: &Dataset,
-    cfg: &GnnTrainConfig,
-    dataset_hash: String,
-) -> Result<(GnnPredictor, TrainReport), NnError> {
-    if train.is_empty() || validation.is_empty() {
-        return Err(NnError::Dataset(format!(
-            "training needs samples in both sets, got {} training and {} validation",
-            train.len(),
-            validation.len()
-        )));
-    }
-    let bc = cfg.burn_config();
-    let raw: Vec<f64> = train.trajectories().flat_map(sample_inputs).collect();
-    let y_raw: Vec<f64> = train.samples().iter().map(|s| cfg.label.value(s)).collect();
-    let norm = Normalization::fit(&raw, GNN_INPUTS, &y_raw);
-    let train_graphs = graphs_of(train, cfg.label, &norm);
-    let val_graphs = graphs_of(validation, cfg.label, &norm);
-    let (weights, mut report) = single_threaded(|| run_training(&bc, &train_graphs, &val_graphs))??;
-    report.dataset_hash = dataset_hash.clone();
-    let p = GnnPredictor::from_parts(cfg.clone(), norm, weights, dataset_hash)
-        .map_err(NnError::Training)?;
-    Ok((p, report))
-}
-
-fn run_training(
-    bc: &GnnConfig,
-    train: &[Graph],
-    validation: &[Graph],
-) -> Result<(Vec<f32>, TrainReport), NnError> {
-    let device = Device::flex().autodiff();
-    let inner = Device::flex();
-    let layout = bc.layout();
-    // Pack whole graphs, in a seeded order, into round(n / batch_size) batches of
-    // about equal numbers of knots.
-    let mut batch_rng = rng_for(bc.seed, Stream::Batches);
-    let mut order: Vec<usize> = (0..train.len()).collect();
-    order.shuffle(&mut batch_rng);
-    let n_nodes: usize = train.iter().map(|g| g.y.len()).sum();
-    let target = n_nodes.div_ceil(batch_count(n_nodes, bc.batch_size));
+/// Whole graphs, in a seeded order, packed into `round(n / batch_size)` batches of
+/// about equal numbers of knots.
+fn pack_batches<'a>(
+    graphs: &'a [Graph],
+    batch_size: usize,
+    rng: &mut ChaCha8Rng,
+) -> Vec<Vec<&'a Graph>> {
+    let mut order: Vec<usize> = (0..graphs.len()).collect();
+    order.shuffle(rng);
+    let n_nodes: usize = graphs.iter().map(|g| g.y.len()).sum();
+    let target = n_nodes.div_ceil(batch_count(n_nodes, batch_size));
     let mut groups: Vec<Vec<&Graph>> = Vec::new();
     let mut count = 0;
     for &i in &order {
         match groups.last_mut() {
-            Some(g) if count < target => g.push(&train[i]),
+            Some(g) if count < target => g.push(&graphs[i]),
             _ => {
-                groups.push(vec![&train[i]]);
+                groups.push(vec![&graphs[i]]);
                 count = 0;
             }
         }
-        count += train[i].y.len();
+        count += graphs[i].y.len();
     }
-    let batches: Vec<GraphBatch> = groups.iter().map(|g| GraphBatch::new(g, &device)).collect();
-    let val_refs: Vec<&Graph> = validation.iter().collect();
-    let val = GraphBatch::new(&val_refs, &inner);
-    let n_train: usize = batches.iter().map(|b| b.n).sum();
+    groups
+}
 
-    let mut model = bc.init(&device);
-    let mut optim = AdamConfig::new()
-        .with_epsilon(1e-8)
-        .with_grad_clipping(
-            (bc.grad_clip_norm > 0.0)
-                .then_some(GradientClippingConfig::Norm(bc.grad_clip_norm as f32)),
-        )
-        .init();
-    let mut stop = EarlyStopping::new(bc.learning_rate, bc.patience, bc.plateau_patience);
-    let mut best = Vec::new();
-    let (mut train_hist, mut val_hist) = (Vec::new(), Vec::new());
-    let mut batch_order: Vec<usize> = (0..batches.len()).collect();
-    let mut epochs = 0;
-    for epoch in 1..=bc.max_epochs {
-        epochs = epoch;
-        if batches.len() > 1 {
-            batch_order.shuffle(&mut batch_rng);
+/// A GNN in training: its batches of graphs, reshuffled each epoch, and the
+/// validation graphs.
+pub(crate) struct GnnTrainee {
+    layout: GnnLayout,
+    batches: Vec<GraphBatch>,
+    val: GraphBatch,
+    batch_order: Vec<usize>,
+    batch_rng: ChaCha8Rng,
+}
+
+impl Trainee for GnnTrainee {
+    type Module = GnnModel;
+    /// Index into the batches.
+    type Batch = usize;
+    type Weights = Vec<f32>;
+
+    fn epoch_batches(&mut self) -> Vec<usize> {
+        if self.batches.len() > 1 {
+            self.batch_order.shuffle(&mut self.batch_rng);
         }
-        let mut epoch_loss = 0.0;
-        for &bi in &batch_order {
-            let b = &batches[bi];
-            let out = layout.forward(&model.weights.val(), b);
-            let loss = gaussian_nll(out, b.y.clone());
-            epoch_loss += scalar(loss.clone())? * b.n as f64;
-            let grads = GradientsParams::from_grads(loss.backward(), &model);
-            model = optim.step(stop.lr, model, grads);
-        }
-        let train_loss = epoch_loss / n_train as f64;
-        let w_inner = model.weights.val().inner();
-        let val_loss = scalar(gaussian_nll(layout.forward(&w_inner, &val), val.y.clone()))?;
-        if !(train_loss.is_finite() && val_loss.is_finite()) {
-            return Err(NnError::Training(format!(
-                "loss became non-finite at epoch {epoch} (train {train_loss}, validation {val_loss}); lower learning_rate"
-            )));
-        }
-        train_hist.push(train_loss);
-        val_hist.push(val_loss);
-        if stop.record(epoch, val_loss) {
-            best = to_vec(w_inner)?;
-        }
-        if stop.should_stop(epoch) {
-            break;
-        }
+        self.batch_order.clone()
     }
-    let report = TrainReport {
-        epochs,
-        best_epoch: stop.best_epoch,
-        stopped_early: epochs < bc.max_epochs,
-        best_validation_loss: stop.best,
-        train_loss: train_hist,
-        validation_loss: val_hist,
-        train_samples: n_train,
-        validation_samples: val.n,
-        dataset_hash: String::new(),
-    };
-    Ok((best, report))
+
+    fn batch_loss(&mut self, model: &GnnModel, bi: usize) -> (Tensor<1>, usize) {
+        let b = &self.batches[bi];
+        let out = self.layout.forward(&model.weights.val(), b);
+        (gaussian_nll(out, b.y.clone()), b.n)
+    }
+
+    fn validation_loss(&self, model: &GnnModel) -> Result<f64, NnError> {
+        let w = model.weights.val().inner();
+        scalar(gaussian_nll(
+            self.layout.forward(&w, &self.val),
+            self.val.y.clone(),
+        ))
+    }
+
+    fn weights(&self, model: &GnnModel) -> Result<Vec<f32>, NnError> {
+        to_vec(model.weights.val().inner())
+    }
+
+    fn samples(&self) -> (usize, usize) {
+        (self.batches.iter().map(|b| b.n).sum(), self.val.n)
+    }
+}
+
+impl Trainable for GnnPredictor {
+    const INPUTS: usize = GNN_INPUTS;
+    type Trainee = GnnTrainee;
+
+    fn input_rows(data: &Dataset) -> Vec<f64> {
+        data.trajectories().flat_map(sample_inputs).collect()
+    }
+
+    fn trainee(
+        sets: &TrainingSets<'_, GnnTrainConfig>,
+        device: &Device,
+        inner: &Device,
+    ) -> Result<(GnnTrainee, GnnModel), NnError> {
+        let cfg = sets.config;
+        let train = graphs_of(sets.train, cfg.label, sets.normalization);
+        let validation = graphs_of(sets.validation, cfg.label, sets.normalization);
+        let layout = cfg.layout();
+        let mut batch_rng = rng_for(cfg.seed, Stream::Batches);
+        let groups = pack_batches(&train, cfg.batch_size, &mut batch_rng);
+        let batches: Vec<GraphBatch> = groups.iter().map(|g| GraphBatch::new(g, device)).collect();
+        let val_refs: Vec<&Graph> = validation.iter().collect();
+        let val = GraphBatch::new(&val_refs, inner);
+        let model = init_weights(cfg.seed, &layout, device);
+        let trainee = GnnTrainee {
+            layout,
+            batch_order: (0..batches.len()).collect(),
+            batches,
+            val,
+            batch_rng,
+        };
+        Ok((trainee, model))
+    }
 }
 
 /// The layers of a trained GNN in kernel form.
@@ -547,75 +473,23 @@ struct GnnKernel {
 /// A trained GNN predictor.
 #[derive(Clone, Debug)]
 pub struct GnnPredictor {
-    config: GnnTrainConfig,
-    normalization: Normalization,
+    meta: ModelMeta<GnnTrainConfig>,
     weights: Vec<f32>,
-    dataset_hash: String,
     layout: GnnLayout,
     kernel: GnnKernel,
 }
 
-impl GnnPredictor {
-    pub(crate) fn from_parts(
-        config: GnnTrainConfig,
-        normalization: Normalization,
-        weights: Vec<f32>,
-        dataset_hash: String,
-    ) -> Result<Self, String> {
-        let layout = GnnLayout::new(GNN_INPUTS, config.hidden, config.rounds);
-        if weights.len() != layout.params.len {
-            return Err(format!(
-                "{} weights given, the network needs {}",
-                weights.len(),
-                layout.params.len
-            ));
-        }
-        if !weights.iter().all(|v| v.is_finite()) {
-            return Err("weights hold a non-finite value".into());
-        }
-        normalization.check(GNN_INPUTS)?;
-        let p = &layout.params;
-        let kernel = GnnKernel {
-            encoder: p.kernel_layer(&weights, ENCODER, true),
-            rounds: (0..config.rounds)
-                .map(|r| {
-                    [
-                        p.kernel_layer(&weights, GnnLayout::self_layer(r), false),
-                        p.kernel_layer(&weights, GnnLayout::prev_layer(r), false),
-                        p.kernel_layer(&weights, GnnLayout::next_layer(r), false),
-                    ]
-                })
-                .collect(),
-            readout_node: p.kernel_layer(&weights, layout.readout_node(), false),
-            readout_graph: p.kernel_layer(&weights, layout.readout_graph(), false),
-            output: p.kernel_layer(&weights, layout.output(), false),
-        };
-        Ok(GnnPredictor {
-            config,
-            normalization,
-            weights,
-            dataset_hash,
-            layout,
-            kernel,
-        })
+impl StoredModel for GnnPredictor {
+    const KIND: ModelKind = ModelKind::Gnn;
+    type Config = GnnTrainConfig;
+    type Weights = Vec<f32>;
+
+    fn check_config(config: &GnnTrainConfig) -> Result<(), NnError> {
+        config.check()
     }
 
-    /// The hyperparameters it was trained with.
-    #[must_use]
-    pub fn config(&self) -> &GnnTrainConfig {
-        &self.config
-    }
-
-    /// SHA-256 of the canonical CSV of the dataset it was trained on.
-    #[must_use]
-    pub fn dataset_hash(&self) -> &str {
-        &self.dataset_hash
-    }
-
-    /// SHA-256 (hex) of the weights' bytes: equal digests mean bit-identical weights.
-    #[must_use]
-    pub fn weights_sha256(&self) -> String {
-        model_file::tensors_sha256(&self.tensors())
+    fn meta(&self) -> &ModelMeta<GnnTrainConfig> {
+        &self.meta
     }
 
     fn tensors(&self) -> Vec<NamedTensor> {
@@ -630,48 +504,91 @@ impl GnnPredictor {
             .collect()
     }
 
+    fn take_weights(
+        path: &Path,
+        config: &GnnTrainConfig,
+        tensors: &mut Vec<NamedTensor>,
+    ) -> Result<Vec<f32>, NnError> {
+        let layout = config.layout();
+        let mut weights = vec![0.0f32; layout.params.len];
+        for (name, shape, off) in layout.params.pieces() {
+            let v = model_file::take_tensor(path, tensors, &name, &shape)?;
+            weights[off..off + v.len()].copy_from_slice(&v);
+        }
+        Ok(weights)
+    }
+
+    fn from_parts(meta: ModelMeta<GnnTrainConfig>, weights: Vec<f32>) -> Result<Self, String> {
+        let layout = meta.config.layout();
+        if weights.len() != layout.params.len {
+            return Err(format!(
+                "{} weights given, the network needs {}",
+                weights.len(),
+                layout.params.len
+            ));
+        }
+        if !weights.iter().all(|v| v.is_finite()) {
+            return Err("weights hold a non-finite value".into());
+        }
+        meta.normalization.check(GNN_INPUTS)?;
+        let p = &layout.params;
+        let kernel = GnnKernel {
+            encoder: p.kernel_layer(&weights, ENCODER, true),
+            rounds: (0..meta.config.rounds)
+                .map(|r| {
+                    [
+                        p.kernel_layer(&weights, GnnLayout::self_layer(r), false),
+                        p.kernel_layer(&weights, GnnLayout::prev_layer(r), false),
+                        p.kernel_layer(&weights, GnnLayout::next_layer(r), false),
+                    ]
+                })
+                .collect(),
+            readout_node: p.kernel_layer(&weights, layout.readout_node(), false),
+            readout_graph: p.kernel_layer(&weights, layout.readout_graph(), false),
+            output: p.kernel_layer(&weights, layout.output(), false),
+        };
+        Ok(GnnPredictor {
+            meta,
+            weights,
+            layout,
+            kernel,
+        })
+    }
+}
+
+impl GnnPredictor {
+    /// The hyperparameters it was trained with.
+    #[must_use]
+    pub fn config(&self) -> &GnnTrainConfig {
+        &self.meta.config
+    }
+
+    /// SHA-256 of the canonical CSV of the dataset it was trained on.
+    #[must_use]
+    pub fn dataset_hash(&self) -> &str {
+        &self.meta.dataset_hash
+    }
+
+    /// SHA-256 (hex) of the weights' bytes: equal digests mean bit-identical weights.
+    #[must_use]
+    pub fn weights_sha256(&self) -> String {
+        model_file::weights_sha256(self)
+    }
+
     /// Save as one versioned JSON model file (see [`crate::model_file`]).
     pub fn save(&self, path: impl AsRef<Path>) -> Result<(), NnError> {
-        model_file::write(
-            path.as_ref(),
-            ModelKind::Gnn,
-            &self.config,
-            &self.normalization,
-            &self.dataset_hash,
-            self.tensors(),
-        )
+        model_file::save(self, path.as_ref())
     }
 
     /// Load a model file written by [`Self::save`]; every inconsistency is an error
     /// naming the file.
     pub fn load(path: impl AsRef<Path>) -> Result<Self, NnError> {
-        let path = path.as_ref();
-        let f = model_file::read::<GnnTrainConfig>(path, ModelKind::Gnn)?;
-        let corrupt = |detail: String| NnError::Corrupt {
-            path: path.to_path_buf(),
-            detail,
-        };
-        f.config
-            .check()
-            .map_err(|e| corrupt(format!("invalid config: {e}")))?;
-        let layout = GnnLayout::new(GNN_INPUTS, f.config.hidden, f.config.rounds);
-        let mut weights = vec![0.0f32; layout.params.len];
-        let mut tensors = f.tensors;
-        for (name, shape, off) in layout.params.pieces() {
-            let v = model_file::take_tensor(path, &mut tensors, &name, &shape)?;
-            weights[off..off + v.len()].copy_from_slice(&v);
-        }
-        model_file::no_extra_tensors(path, &tensors)?;
-        GnnPredictor::from_parts(f.config, f.normalization, weights, f.dataset_hash)
-            .map_err(corrupt)
+        model_file::load(path.as_ref())
     }
 
     fn standardized_inputs(&self, knots: &[Knot], features: &[KnotFeatures]) -> Vec<f32> {
-        node_inputs(features, knots.iter().map(|k| k.position.to_array()))
-            .iter()
-            .enumerate()
-            .map(|(k, &v)| self.normalization.input(k % GNN_INPUTS, v))
-            .collect()
+        let raw = node_inputs(features, knots.iter().map(|k| k.position.to_array()));
+        self.meta.normalization.inputs(&raw)
     }
 
     /// Raw network outputs from the hand-written forward pass, `[knot][mean, log
@@ -733,7 +650,7 @@ impl KernelOp for GnnOp<'_> {
     #[inline(always)]
     fn run<K: LaneKernel>(self, kernel: K) -> Vec<f32> {
         let k = &self.p.kernel;
-        let hd = self.p.config.hidden;
+        let hd = self.p.meta.config.hidden;
         let n = self.x.len() / GNN_INPUTS;
         let nb = n.div_ceil(LANES);
         let mut x = vec![[0.0f32; LANES]; nb * GNN_INPUTS];
@@ -822,10 +739,8 @@ impl PowerPredictor for GnnPredictor {
             return Ok(summarize(knots, out));
         }
         let raw = self.network_outputs(knots)?;
-        let (ym, ys) = (
-            self.normalization.target_mean,
-            self.normalization.target_std,
-        );
+        let norm = &self.meta.normalization;
+        let (ym, ys) = (norm.target_mean, norm.target_std);
         for (o, r) in out.iter_mut().zip(raw.chunks(2)) {
             let var = f64::from(r[1].clamp(LOG_VAR_MIN, LOG_VAR_MAX)).exp();
             *o = PowerEstimate {
@@ -860,7 +775,12 @@ mod tests {
             target_mean: 0.0,
             target_std: 1.0,
         };
-        let p = GnnPredictor::from_parts(cfg, norm, w.clone(), String::new()).unwrap();
+        let meta = ModelMeta {
+            config: cfg,
+            normalization: norm,
+            dataset_hash: String::new(),
+        };
+        let p = GnnPredictor::from_parts(meta, w.clone()).unwrap();
         let graphs: Vec<Graph> = [5usize, 1, 7]
             .iter()
             .enumerate()

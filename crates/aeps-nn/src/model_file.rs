@@ -28,6 +28,9 @@
 //! `format`, `format_version`, `kind`, feature schema (a mismatch names the rebuild
 //! command `aeps-cli train --out FILE`), the fields, the checksum, then the tensor
 //! shapes against the config. Each failure is an [`NnError`] naming the file.
+//!
+//! Both predictors are saved and loaded by the same code here; what is specific to
+//! each is its kind, its config and how its weights map to tensors.
 
 use std::path::{Path, PathBuf};
 
@@ -107,12 +110,72 @@ struct FileBody<C> {
     tensors: Vec<TensorOnDisk>,
 }
 
+/// What a model file records besides the weights: the training config, the
+/// normalization fitted on the training set and the training dataset's hash.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct ModelMeta<C> {
+    /// Hyperparameters (seed included).
+    pub(crate) config: C,
+    /// Input and target standardization.
+    pub(crate) normalization: Normalization,
+    /// SHA-256 of the canonical CSV of the training dataset.
+    pub(crate) dataset_hash: String,
+}
+
 /// The content of a model file that passed the checks.
 pub(crate) struct Loaded<C> {
-    pub(crate) config: C,
-    pub(crate) normalization: Normalization,
-    pub(crate) dataset_hash: String,
+    pub(crate) meta: ModelMeta<C>,
     pub(crate) tensors: Vec<NamedTensor>,
+}
+
+/// A predictor stored as one model file: the model-specific half of [`save`] and
+/// [`load`].
+pub(crate) trait StoredModel: Sized {
+    /// The `kind` field of its files.
+    const KIND: ModelKind;
+    /// Its training config (the file's `config` field).
+    type Config: Serialize + DeserializeOwned;
+    /// Its weights as plain arrays.
+    type Weights;
+    /// Check a config read from a file.
+    fn check_config(config: &Self::Config) -> Result<(), NnError>;
+    /// Config, normalization and dataset hash.
+    fn meta(&self) -> &ModelMeta<Self::Config>;
+    /// The weights as named tensors, in file order.
+    fn tensors(&self) -> Vec<NamedTensor>;
+    /// Take the weights the (checked) config needs out of a file's tensors, checking
+    /// their shapes ([`take_tensor`]).
+    fn take_weights(
+        path: &Path,
+        config: &Self::Config,
+        tensors: &mut Vec<NamedTensor>,
+    ) -> Result<Self::Weights, NnError>;
+    /// Build the predictor; errors name the inconsistent part.
+    fn from_parts(meta: ModelMeta<Self::Config>, weights: Self::Weights) -> Result<Self, String>;
+}
+
+/// SHA-256 (hex) of a model's tensors: equal digests mean bit-identical weights.
+pub(crate) fn weights_sha256<M: StoredModel>(model: &M) -> String {
+    tensors_sha256(&model.tensors())
+}
+
+/// Save a model as one model file.
+pub(crate) fn save<M: StoredModel>(model: &M, path: &Path) -> Result<(), NnError> {
+    write(path, M::KIND, model.meta(), model.tensors())
+}
+
+/// Load a model file of `M`'s kind; every inconsistency is an error naming the file.
+pub(crate) fn load<M: StoredModel>(path: &Path) -> Result<M, NnError> {
+    let f = read::<M::Config>(path, M::KIND)?;
+    let corrupt = |detail: String| NnError::Corrupt {
+        path: path.to_path_buf(),
+        detail,
+    };
+    M::check_config(&f.meta.config).map_err(|e| corrupt(format!("invalid config: {e}")))?;
+    let mut tensors = f.tensors;
+    let weights = M::take_weights(path, &f.meta.config, &mut tensors)?;
+    no_extra_tensors(path, &tensors)?;
+    M::from_parts(f.meta, weights).map_err(corrupt)
 }
 
 /// SHA-256 over each tensor's name, shape and little-endian f32 values.
@@ -134,12 +197,10 @@ pub(crate) fn tensors_sha256(tensors: &[NamedTensor]) -> String {
 }
 
 /// Write a model file (through a temporary file renamed into place).
-pub(crate) fn write<C: Serialize>(
+fn write<C: Serialize>(
     path: &Path,
     kind: ModelKind,
-    config: &C,
-    normalization: &Normalization,
-    dataset_hash: &str,
+    meta: &ModelMeta<C>,
     tensors: Vec<NamedTensor>,
 ) -> Result<(), NnError> {
     let io = |source| NnError::Io {
@@ -152,9 +213,9 @@ pub(crate) fn write<C: Serialize>(
         kind,
         feature_schema_version: FEATURE_SCHEMA_VERSION,
         feature_names: FEATURE_NAMES.iter().map(|s| s.to_string()).collect(),
-        dataset_hash: dataset_hash.to_string(),
-        config,
-        normalization: normalization.clone(),
+        dataset_hash: meta.dataset_hash.clone(),
+        config: &meta.config,
+        normalization: meta.normalization.clone(),
         weights_sha256: tensors_sha256(&tensors),
         tensors: tensors
             .into_iter()
@@ -284,10 +345,7 @@ fn check_header(
 }
 
 /// Read and check a model file of the given kind.
-pub(crate) fn read<C: DeserializeOwned>(
-    path: &Path,
-    expected: ModelKind,
-) -> Result<Loaded<C>, NnError> {
+fn read<C: DeserializeOwned>(path: &Path, expected: ModelKind) -> Result<Loaded<C>, NnError> {
     let value = read_json(path)?;
     check_header(path, &value, Some(expected))?;
     let body: FileBody<C> = serde_json::from_value(value).map_err(|e| NnError::Corrupt {
@@ -324,9 +382,11 @@ pub(crate) fn read<C: DeserializeOwned>(
         });
     }
     Ok(Loaded {
-        config: body.config,
-        normalization: body.normalization,
-        dataset_hash: body.dataset_hash,
+        meta: ModelMeta {
+            config: body.config,
+            normalization: body.normalization,
+            dataset_hash: body.dataset_hash,
+        },
         tensors,
     })
 }
@@ -369,7 +429,7 @@ pub(crate) fn take_tensor(
 }
 
 /// Refuse tensors the configuration has no use for.
-pub(crate) fn no_extra_tensors(path: &Path, tensors: &[NamedTensor]) -> Result<(), NnError> {
+fn no_extra_tensors(path: &Path, tensors: &[NamedTensor]) -> Result<(), NnError> {
     match tensors.first() {
         None => Ok(()),
         Some(t) => Err(NnError::Corrupt {

@@ -64,6 +64,20 @@ impl Normalization {
         ((y - self.target_mean) / self.target_std) as f32
     }
 
+    /// Normalize input rows (row-major, one column per input of the fit).
+    pub(crate) fn inputs(&self, rows: &[f64]) -> Vec<f32> {
+        let dim = self.input_mean.len();
+        rows.iter()
+            .enumerate()
+            .map(|(k, &v)| self.input(k % dim, v))
+            .collect()
+    }
+
+    /// Normalize targets.
+    pub(crate) fn targets(&self, ys: &[f64]) -> Vec<f32> {
+        ys.iter().map(|&y| self.target(y)).collect()
+    }
+
     /// Check sizes and values (for loading).
     pub(crate) fn check(&self, dim: usize) -> Result<(), String> {
         if self.input_mean.len() != dim || self.input_std.len() != dim {

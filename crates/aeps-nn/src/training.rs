@@ -1,11 +1,24 @@
-//! Pieces shared by the training loops: the single-thread pool, early stopping, the
-//! training report, and small tensor helpers.
+//! The training driver shared by the BNN and the GNN, and its pieces: the checks of
+//! the shared hyperparameters, the single-thread pool, early stopping, the training
+//! report, and small tensor helpers.
+//!
+//! [`train_split`] and [`train_with_validation`] are the two entry points: they check
+//! the config, fit the [`Normalization`] on the training set, let the model build its
+//! [`Trainee`] (batches, validation set, initial weights) and run [`drive`] (Adam,
+//! epochs, early stopping on the validation loss, best-epoch weights) on a one-thread
+//! pool, then build the predictor and fill the [`TrainReport`].
 
 use burn::Tensor;
+use burn::grad_clipping::GradientClippingConfig;
+use burn::module::Module;
+use burn::optim::{AdamConfig, GradientsParams};
 use burn::tensor::{Device, TensorData};
 use serde::{Deserialize, Serialize};
 
 use crate::NnError;
+use crate::dataset::{Dataset, Label, SplitConfig, union_hash};
+use crate::model_file::{ModelMeta, StoredModel};
+use crate::normalization::Normalization;
 use crate::rng::std_normal;
 
 /// Log noise variances (normalized units) are clamped to this range, in training and
@@ -146,4 +159,267 @@ pub(crate) fn gaussian_nll(out: Tensor<2>, y: Tensor<2>) -> Tensor<1> {
 pub(crate) fn he_normal(rng: &mut impl rand::Rng, fan_in: usize, n: usize) -> Vec<f32> {
     let s = (2.0 / fan_in as f64).sqrt();
     (0..n).map(|_| (s * std_normal(rng)) as f32).collect()
+}
+
+/// `v` must be finite and > 0.
+pub(crate) fn check_positive(field: &'static str, v: f64) -> Result<(), NnError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(NnError::config(field, "a finite number > 0", v))
+    }
+}
+
+/// `v` must be finite and >= 0.
+pub(crate) fn check_non_negative(field: &'static str, v: f64) -> Result<(), NnError> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(NnError::config(field, "a finite number >= 0", v))
+    }
+}
+
+/// `v` must be at least 1.
+pub(crate) fn check_at_least_one(field: &'static str, v: usize) -> Result<(), NnError> {
+    if v == 0 {
+        Err(NnError::config(field, ">= 1", 0))
+    } else {
+        Ok(())
+    }
+}
+
+/// `v` must be in the open interval (0, 1).
+pub(crate) fn check_fraction(field: &'static str, v: f64) -> Result<(), NnError> {
+    if v > 0.0 && v < 1.0 {
+        Ok(())
+    } else {
+        Err(NnError::config(field, "in (0, 1)", v))
+    }
+}
+
+/// The hyperparameters both models share, as the training driver reads them.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Schedule {
+    /// Training target.
+    pub(crate) label: Label,
+    /// Seed of every random stream.
+    pub(crate) seed: u64,
+    /// Adam learning rate (the initial one when `plateau_patience > 0`).
+    pub(crate) learning_rate: f64,
+    /// Gradient clipping norm (0: off).
+    pub(crate) grad_clip_norm: f64,
+    /// Most epochs.
+    pub(crate) max_epochs: usize,
+    /// Early-stopping patience (epochs).
+    pub(crate) patience: usize,
+    /// Learning-rate plateau patience (epochs, 0: off).
+    pub(crate) plateau_patience: usize,
+    /// Share of the trajectories [`train_split`] holds out for validation.
+    pub(crate) validation_fraction: f64,
+}
+
+/// A model's training configuration, as the shared driver sees it.
+pub(crate) trait TrainConfig: Clone + Sync {
+    /// Check every field.
+    fn check_all(&self) -> Result<(), NnError>;
+    /// The shared hyperparameters.
+    fn schedule(&self) -> Schedule;
+}
+
+/// A model in training: the model-specific half of [`drive`] (its batches, forward
+/// pass and loss).
+pub(crate) trait Trainee {
+    /// The burn module trained.
+    type Module: Module;
+    /// One batch of an epoch.
+    type Batch;
+    /// The weights kept from the best epoch, as plain arrays.
+    type Weights: Default;
+    /// The batches of the next epoch, in the order they are stepped through.
+    fn epoch_batches(&mut self) -> Vec<Self::Batch>;
+    /// The training loss of one batch and its number of samples (the loss is weighted
+    /// by it in the epoch's mean).
+    fn batch_loss(&mut self, model: &Self::Module, batch: Self::Batch) -> (Tensor<1>, usize);
+    /// The validation loss of the model's current weights (mean weights for the BNN).
+    fn validation_loss(&self, model: &Self::Module) -> Result<f64, NnError>;
+    /// The model's current weights.
+    fn weights(&self, model: &Self::Module) -> Result<Self::Weights, NnError>;
+    /// Training and validation samples (knots).
+    fn samples(&self) -> (usize, usize);
+}
+
+/// The data of a training run: both sets, the raw training rows and targets, and the
+/// normalization fitted on them.
+pub(crate) struct TrainingSets<'a, C> {
+    /// The training config.
+    pub(crate) config: &'a C,
+    /// The training set.
+    pub(crate) train: &'a Dataset,
+    /// The validation set.
+    pub(crate) validation: &'a Dataset,
+    /// Fitted on `inputs` and `targets`.
+    pub(crate) normalization: &'a Normalization,
+    /// Raw input rows of `train` (row-major, the model's input columns).
+    pub(crate) inputs: &'a [f64],
+    /// Raw targets of `train` (W), one per sample.
+    pub(crate) targets: &'a [f64],
+}
+
+/// A predictor the shared driver can train.
+pub(crate) trait Trainable: StoredModel<Config: TrainConfig, Weights: Send> {
+    /// Columns of a model input row.
+    const INPUTS: usize;
+    /// The model in training.
+    type Trainee: Trainee<Weights = Self::Weights>;
+    /// Raw input rows of a dataset (row-major, [`Self::INPUTS`] columns, in the order
+    /// of its samples).
+    fn input_rows(data: &Dataset) -> Vec<f64>;
+    /// The trainee and its initial module (weights on `device`, the autodiff device;
+    /// the validation set may live on `inner`, its inner device).
+    fn trainee(
+        sets: &TrainingSets<'_, Self::Config>,
+        device: &Device,
+        inner: &Device,
+    ) -> Result<(Self::Trainee, <Self::Trainee as Trainee>::Module), NnError>;
+}
+
+/// Train on a split of `data` by trajectory into training and validation sets
+/// (`validation_fraction`, `seed`); the model records the hash of `data`.
+pub(crate) fn train_split<M: Trainable>(
+    data: &Dataset,
+    cfg: &M::Config,
+) -> Result<(M, TrainReport), NnError> {
+    cfg.check_all()?;
+    let s = cfg.schedule();
+    let split = data.split(&SplitConfig {
+        seed: s.seed,
+        validation_fraction: s.validation_fraction,
+        test_fraction: 0.0,
+    })?;
+    train_model(&split.train, &split.validation, cfg, data.hash())
+}
+
+/// Train on `train`, early-stopping on `validation`; the model records the hash of
+/// the union of both sets.
+pub(crate) fn train_with_validation<M: Trainable>(
+    train: &Dataset,
+    validation: &Dataset,
+    cfg: &M::Config,
+) -> Result<(M, TrainReport), NnError> {
+    cfg.check_all()?;
+    let hash = union_hash(train, validation)?;
+    train_model(train, validation, cfg, hash)
+}
+
+fn train_model<M: Trainable>(
+    train: &Dataset,
+    validation: &Dataset,
+    cfg: &M::Config,
+    dataset_hash: String,
+) -> Result<(M, TrainReport), NnError> {
+    if train.is_empty() || validation.is_empty() {
+        return Err(NnError::Dataset(format!(
+            "training needs samples in both sets, got {} training and {} validation",
+            train.len(),
+            validation.len()
+        )));
+    }
+    let schedule = cfg.schedule();
+    let inputs = M::input_rows(train);
+    let targets: Vec<f64> = train
+        .samples()
+        .iter()
+        .map(|s| schedule.label.value(s))
+        .collect();
+    let normalization = Normalization::fit(&inputs, M::INPUTS, &targets);
+    let sets = TrainingSets {
+        config: cfg,
+        train,
+        validation,
+        normalization: &normalization,
+        inputs: &inputs,
+        targets: &targets,
+    };
+    let (weights, report) = single_threaded(|| {
+        let device = Device::flex().autodiff();
+        let inner = Device::flex();
+        let (trainee, model) = M::trainee(&sets, &device, &inner)?;
+        drive(trainee, model, &schedule)
+    })??;
+    let report = TrainReport {
+        dataset_hash: dataset_hash.clone(),
+        ..report
+    };
+    let meta = ModelMeta {
+        config: cfg.clone(),
+        normalization,
+        dataset_hash,
+    };
+    let p = M::from_parts(meta, weights).map_err(NnError::Training)?;
+    Ok((p, report))
+}
+
+/// Adam (epsilon 1e-8), clipping each parameter's gradient norm when `grad_clip_norm`
+/// is positive.
+fn adam(grad_clip_norm: f64) -> burn::optim::ModuleOptimizer {
+    AdamConfig::new()
+        .with_epsilon(1e-8)
+        .with_grad_clipping(
+            (grad_clip_norm > 0.0).then_some(GradientClippingConfig::Norm(grad_clip_norm as f32)),
+        )
+        .init()
+}
+
+/// The training loop: epochs of Adam steps over the trainee's batches, the validation
+/// loss after each epoch, the learning rate halved on plateaus and early stopping
+/// ([`EarlyStopping`]); returns the weights of the best epoch. The report's
+/// `dataset_hash` is left empty.
+pub(crate) fn drive<T: Trainee>(
+    mut trainee: T,
+    mut model: T::Module,
+    s: &Schedule,
+) -> Result<(T::Weights, TrainReport), NnError> {
+    let (n_train, n_val) = trainee.samples();
+    let mut optim = adam(s.grad_clip_norm);
+    let mut stop = EarlyStopping::new(s.learning_rate, s.patience, s.plateau_patience);
+    let mut best = T::Weights::default();
+    let (mut train_hist, mut val_hist) = (Vec::new(), Vec::new());
+    let mut epochs = 0;
+    for epoch in 1..=s.max_epochs {
+        epochs = epoch;
+        let mut epoch_loss = 0.0;
+        for batch in trainee.epoch_batches() {
+            let (loss, m) = trainee.batch_loss(&model, batch);
+            epoch_loss += scalar(loss.clone())? * m as f64;
+            let grads = GradientsParams::from_grads(loss.backward(), &model);
+            model = optim.step(stop.lr, model, grads);
+        }
+        let train_loss = epoch_loss / n_train as f64;
+        let val_loss = trainee.validation_loss(&model)?;
+        if !(train_loss.is_finite() && val_loss.is_finite()) {
+            return Err(NnError::Training(format!(
+                "loss became non-finite at epoch {epoch} (train {train_loss}, validation {val_loss}); lower learning_rate"
+            )));
+        }
+        train_hist.push(train_loss);
+        val_hist.push(val_loss);
+        if stop.record(epoch, val_loss) {
+            best = trainee.weights(&model)?;
+        }
+        if stop.should_stop(epoch) {
+            break;
+        }
+    }
+    let report = TrainReport {
+        epochs,
+        best_epoch: stop.best_epoch,
+        stopped_early: epochs < s.max_epochs,
+        best_validation_loss: stop.best,
+        train_loss: train_hist,
+        validation_loss: val_hist,
+        train_samples: n_train,
+        validation_samples: n_val,
+        dataset_hash: String::new(),
+    };
+    Ok((best, report))
 }
