@@ -314,7 +314,7 @@ fn main() -> ExitCode {
     match cli.command {
         Command::Check { scenario } => match load_scenario(&scenario) {
             Ok(sc) => {
-                let hover = aeps_core::feasibility::check_hover_feasible(&sc.model, &sc.power);
+                let hover = aeps_core::feasibility::check_hover_feasible(sc.model(), &sc.power);
                 println!("{}: ok", scenario.display());
                 println!(
                     "  scenario {} (master seed {}): {}",
@@ -326,7 +326,7 @@ fn main() -> ExitCode {
                         h.hover_w,
                         h.p_max_w,
                         h.ratio,
-                        sc.power.p_bus_peak_w()
+                        sc.budget().bus_peak_w
                     );
                 }
                 println!(
@@ -454,9 +454,15 @@ fn main() -> ExitCode {
                 }
             };
             if let Some(s) = seed {
-                let mut f: ScenarioFile = sc.file.clone();
+                let mut f: ScenarioFile = sc.file().clone();
                 f.master_seed = s;
-                sc.file = f;
+                sc = match aeps_sim::scenario::validate(f) {
+                    Ok(sc) => sc,
+                    Err(e) => {
+                        eprintln!("error: {}: {e}", scenario.display());
+                        return ExitCode::from(2);
+                    }
+                };
             }
             let threads = thread_count(threads);
             let opts = RunOptions {

@@ -20,9 +20,10 @@ use crate::run::{
     CSV_COLUMNS, RunOptions, SUMMARY_SCHEMA_VERSION, Summary, mcap_name, summarize, trials_csv,
     write_atomic,
 };
-use aeps_sim::mission::{Ablation, MissionResult, trial_seed};
+use aeps_sim::mission::{Ablation, MissionResult};
 use aeps_sim::plan::Case;
 use aeps_sim::scenario::{Scenario, parse_scenario};
+use aeps_sim::seeds::Seeds;
 use anyhow::{Context, Result, anyhow, bail};
 use serde::Deserialize;
 use std::collections::{BTreeMap, BTreeSet};
@@ -419,10 +420,14 @@ impl<'de> serde::Deserializer<'de> for Cell<'_> {
 /// run described by `h` wrote. Both read only the scenario's name and master seed, and
 /// the options' trials, cases, ablation, shard and MCAP flag.
 fn stand_in(h: &RunHeader, mcap: bool) -> Result<(Scenario, RunOptions)> {
-    let mut sc =
-        parse_scenario("name = \"merge\"\n", "<merge>").context("the built-in minimal scenario")?;
-    sc.file.name = h.scenario.clone();
-    sc.file.master_seed = h.master_seed;
+    let mut file = parse_scenario("name = \"merge\"\n", "<merge>")
+        .context("the built-in minimal scenario")?
+        .file()
+        .clone();
+    file.name = h.scenario.clone();
+    file.master_seed = h.master_seed;
+    let sc = aeps_sim::scenario::validate(file)
+        .map_err(|e| anyhow::anyhow!("the run header's scenario name: {e}"))?;
     let opts = RunOptions {
         scenario_path: PathBuf::new(),
         trials: h.trials_requested,
@@ -469,7 +474,7 @@ pub(crate) fn check_row(
     if !cases.contains(&r.case) {
         bail!("{at}: case {} was not flown in this run", r.case.name());
     }
-    if r.seed != trial_seed(master_seed, r.trial) {
+    if r.seed != Seeds::new(master_seed).trial(r.trial).seed() {
         bail!(
             "{at}: seed {} is not the seed of this trial under master seed {master_seed}",
             r.seed

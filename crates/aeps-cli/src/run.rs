@@ -75,7 +75,7 @@ impl RunConfig {
         Ok(Self {
             config_version: RUN_CONFIG_VERSION,
             scenario_path: opts.scenario_path.clone(),
-            scenario: sc.file.clone(),
+            scenario: sc.file().clone(),
             trials: opts.trials,
             seed: opts.seed,
             cases: opts.cases.clone(),
@@ -446,14 +446,9 @@ fn fly(sc: &Scenario, opts: &RunOptions, trial: u64, case: Case) -> Result<Missi
         ),
         _ => None,
     };
-    let spec = MissionSpec {
-        scenario: sc,
-        case,
-        trial,
-        ablation: opts.ablation,
-        predictor: learned.as_deref(),
-        inject_fault_at_s: None,
-    };
+    let spec = MissionSpec::new(sc, case, trial)
+        .ablation(opts.ablation)
+        .predictor(learned.as_deref());
     if opts.mcap {
         let path = opts.out.join(mcap_name(trial, case));
         let options = McapLogOptions {
@@ -535,10 +530,12 @@ pub fn load_resume(dir: &Path, threads: usize, progress: bool) -> Result<ResumeS
             config.config_version
         );
     }
-    let scenario = aeps_sim::scenario::validate(config.scenario.clone()).map_err(|(f, m)| {
+    let scenario = aeps_sim::scenario::validate(config.scenario.clone()).map_err(|e| {
         anyhow::anyhow!(
-            "{}: config.scenario.{f}: {m} (the stored scenario no longer validates)",
-            run_json.display()
+            "{}: config.scenario.{}: {} (the stored scenario no longer validates)",
+            run_json.display(),
+            e.path,
+            e.reason
         )
     })?;
     if let (Some(model), Some(want)) = (&config.model, &config.model_sha256) {

@@ -131,7 +131,7 @@ fn tagged(path: &str, tag: &str, variants: &[PowerModelConfig], default: &Value)
 pub fn scenario_schema() -> Result<Value> {
     let sc =
         parse_scenario("name = \"x\"\n", "<minimal scenario>").context("the minimal scenario")?;
-    let defaults = serde_json::to_value(&sc.file).context("serializing the default scenario")?;
+    let defaults = serde_json::to_value(sc.file()).context("serializing the default scenario")?;
     let Some(m) = defaults.as_object() else {
         bail!("the scenario does not serialize as a table")
     };

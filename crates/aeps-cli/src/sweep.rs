@@ -258,12 +258,12 @@ fn label_part(value: &str) -> String {
 /// The fix for a loader error on `--set`, and whether it was a misspelled field.
 /// `valid` tells whether a corrected field path, with the first value, is accepted.
 fn fix_for(set: &SetArg, e: &ScenarioError, valid: &dyn Fn(&str) -> bool) -> (bool, String) {
-    if let Some(rest) = e.message.strip_prefix("unknown field `") {
+    if let Some(rest) = e.reason.strip_prefix("unknown field `") {
         let bad = rest.split('`').next().unwrap_or("");
         let parts: Vec<&str> = set.field.split('.').collect();
         if let Some(pos) = parts.iter().position(|p| *p == bad) {
             let suggestion = e
-                .message
+                .reason
                 .split("did you mean `")
                 .nth(1)
                 .and_then(|s| s.split('`').next());
@@ -297,10 +297,10 @@ fn at(e: &ScenarioError) -> String {
     if e.line > 0 {
         s.push_str(&format!(":{}:{}", e.line, e.column));
     }
-    if e.field.is_empty() {
-        format!("{s}: {}", e.message)
+    if e.path.is_empty() {
+        format!("{s}: {}", e.reason)
     } else {
-        format!("{s}: {}: {}", e.field, e.message)
+        format!("{s}: {}: {}", e.path, e.reason)
     }
 }
 

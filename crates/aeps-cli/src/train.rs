@@ -60,7 +60,7 @@ pub fn train(
         .with_context(|| format!("saving {}", out.display()))?;
     gnn.save(gnn_out)
         .with_context(|| format!("saving {}", gnn_out.display()))?;
-    let physics = PhysicsPredictor::new(sc.model);
+    let physics = PhysicsPredictor::new(*sc.model());
     let eb = evaluate(&bnn, &split.test)?;
     let eg = evaluate(&gnn, &split.test)?;
     let ep = evaluate(&physics, &split.test)?;

@@ -589,7 +589,7 @@ fn a_realistic_simulated_minute_stays_under_five_megabytes() {
 
 #[test]
 fn a_real_mission_logs_everything_it_emits() {
-    use aeps_sim::mission::{Ablation, Mission, MissionSpec};
+    use aeps_sim::mission::{Mission, MissionSpec};
     use aeps_sim::plan::Case;
     use aeps_sim::telemetry::Recorder;
 
@@ -598,14 +598,7 @@ fn a_real_mission_logs_everything_it_emits() {
         "scenarios/high.toml",
     )
     .unwrap();
-    let spec = MissionSpec {
-        scenario: &scenario,
-        case: Case::Aeps,
-        trial: 0,
-        ablation: Ablation::None,
-        predictor: None,
-        inject_fault_at_s: None,
-    };
+    let spec = MissionSpec::new(&scenario, Case::Aeps, 0);
     let mut recorder = Recorder::default();
     Mission::run(&spec, &mut recorder).unwrap();
     let path = test_dir("real_mission").join("high_aeps_0000.mcap");

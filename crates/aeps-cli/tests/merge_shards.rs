@@ -212,8 +212,9 @@ fn refuses_partial_missing_duplicate_and_foreign_shards() {
 
     // Another master seed.
     let other = scratch("other-seed");
-    let mut sc2 = short_scenario();
-    sc2.file.master_seed += 1;
+    let mut f2 = short_scenario().file().clone();
+    f2.master_seed += 1;
+    let sc2 = aeps_sim::scenario::validate(f2).unwrap();
     run(&sc2, &opts(&other, 4, (2, 2), false)).unwrap();
     let e = merge_err(&out, &[s1, &other]);
     assert!(e.contains("master seed"), "{e}");

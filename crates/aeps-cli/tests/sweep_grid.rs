@@ -108,11 +108,12 @@ fn grid_is_the_cartesian_product_in_set_order_and_keeps_the_seed_and_comments() 
             "paired variants"
         );
         // Only the swept fields differ from the base scenario.
-        let mut f = v.scenario.file.clone();
+        let mut f = v.scenario.file().clone();
         f.world.vehicle_count = g.base.world.vehicle_count;
         f.route.length_m = g.base.route.length_m;
         assert_eq!(
-            f, g.base.file,
+            &f,
+            g.base.file(),
             "variant {i} changed more than the --set fields"
         );
         // The base file's comments survive (toml_edit), and the header says what changed.

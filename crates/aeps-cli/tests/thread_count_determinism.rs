@@ -8,12 +8,14 @@ use aeps_sim::scenario::{Scenario, load_scenario};
 use std::path::{Path, PathBuf};
 
 fn scenario() -> Scenario {
-    let mut sc =
+    let mut file =
         load_scenario(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/high.toml"))
-            .expect("scenario");
+            .expect("scenario")
+            .file()
+            .clone();
     // A shorter patrol keeps the test quick; everything else is the shipped scenario.
-    sc.file.route.length_m = 120.0;
-    sc
+    file.route.length_m = 120.0;
+    aeps_sim::scenario::validate(file).expect("valid")
 }
 
 fn opts(out: PathBuf, threads: usize, mcap: bool) -> RunOptions {

@@ -36,16 +36,31 @@ impl PowerSystemConfig {
         non_negative("power.fuel_cell.max_power_w", self.fuel_cell.max_power_w)?;
         Ok(())
     }
-    /// P_max: fuel cell + battery peak at the bus (W).
+    /// The power figures this system gives: the one place they are derived.
     #[must_use]
-    pub fn p_max_w(&self) -> f64 {
-        self.fuel_cell.max_power_w + self.battery.max_power_w
+    pub fn budget(&self) -> PowerBudget {
+        let p_max_w = self.fuel_cell.max_power_w + self.battery.max_power_w;
+        PowerBudget {
+            p_max_w,
+            capacitor_peak_w: self.ultracapacitor.max_power_w,
+            bus_peak_w: p_max_w + self.ultracapacitor.max_power_w,
+        }
     }
-    /// P_bus_peak: P_max + capacitor peak (W).
-    #[must_use]
-    pub fn p_bus_peak_w(&self) -> f64 {
-        self.p_max_w() + self.ultracapacitor.max_power_w
-    }
+}
+
+/// What a power system can deliver, derived once from its configuration
+/// ([`PowerSystemConfig::budget`]) and handed to the planner, the energy-management
+/// defaults and the agility reference, so that no figure is restated elsewhere.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub struct PowerBudget {
+    /// P_max: the fuel cell's and the battery's rated peaks at the bus (W); sustained
+    /// flight must fit in it.
+    pub p_max_w: f64,
+    /// The ultracapacitor's rated peak at the bus (W).
+    pub capacitor_peak_w: f64,
+    /// P_bus_peak: P_max plus the capacitor's peak (W).
+    pub bus_peak_w: f64,
 }
 
 /// A snapshot of the bus handed to a strategy: what each source can do over the next
@@ -178,7 +193,7 @@ impl PowerBus {
         BusState {
             t_s: self.t_s,
             dt_s,
-            p_max_w: self.cfg.p_max_w(),
+            p_max_w: self.cfg.budget().p_max_w,
             fuel_cell_max_w: self.fuel_cell.max_bus_w(dt_s),
             battery_max_w: (self.battery.max_discharge_terminal_w(dt_s) * eb)
                 .min(self.cfg.battery.max_power_w),

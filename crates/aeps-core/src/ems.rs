@@ -235,8 +235,10 @@ pub struct PredictiveConfig {
     pub reserve_sigma: f64,
     /// Extra energy kept above the predicted deficit (J). Default 200.
     pub reserve_j: f64,
-    /// Most bus power spent on pre-charging (W). Default 160 (all of P_max).
-    pub precharge_power_w: f64,
+    /// Most bus power spent on pre-charging (W). Default: absent, meaning all of P_max
+    /// (the bus's [`crate::bus::PowerBudget::p_max_w`], 160 W on the default bus); a
+    /// value given wins.
+    pub precharge_power_w: Option<f64>,
     /// Pre-charge on (false gives the no-pre-charge ablation). Default true.
     pub precharge: bool,
 }
@@ -247,7 +249,7 @@ impl Default for PredictiveConfig {
             base: RuleBasedConfig::default(),
             reserve_sigma: 2.0,
             reserve_j: 200.0,
-            precharge_power_w: 160.0,
+            precharge_power_w: None,
             precharge: true,
         }
     }
@@ -286,9 +288,17 @@ impl PredictiveStrategy {
         };
         (deficit + reserve).min(bus.capacitor_capacity_j)
     }
-    fn rate(&self, e: f64, capacity: f64) -> f64 {
+    /// The most bus power pre-charging may take (W): the configured value, else all of
+    /// P_max.
+    #[must_use]
+    pub fn precharge_power_w(&self, bus: &BusState) -> f64 {
+        self.cfg.precharge_power_w.unwrap_or(bus.p_max_w)
+    }
+    fn rate(&self, e: f64, bus: &BusState) -> f64 {
+        let capacity = bus.capacitor_capacity_j;
         if self.cfg.precharge && e < self.target_j {
-            self.cfg.precharge_power_w.max(self.cfg.base.charge_power_w)
+            self.precharge_power_w(bus)
+                .max(self.cfg.base.charge_power_w)
         } else if e < self.cfg.base.full_soc * capacity {
             self.cfg.base.charge_power_w
         } else {
@@ -302,11 +312,7 @@ impl EnergyStrategy for PredictiveStrategy {
         "aeps-predictive"
     }
     fn allocate(&mut self, load_w: f64, bus: &BusState) -> Allocation {
-        serve(
-            load_w,
-            bus,
-            self.rate(bus.capacitor_energy_j, bus.capacitor_capacity_j),
-        )
+        serve(load_w, bus, self.rate(bus.capacitor_energy_j, bus))
     }
     fn set_prediction(&mut self, bus: &BusState, profile: &ProfileView<'_>) {
         self.target_j = self.target_for(bus, profile);
@@ -325,9 +331,7 @@ impl EnergyStrategy for PredictiveStrategy {
             cfg: self.cfg,
             target_j: target,
         };
-        project(bus, profile, lead_time_s, |e| {
-            me.rate(e, bus.capacitor_capacity_j)
-        })
+        project(bus, profile, lead_time_s, |e| me.rate(e, bus))
     }
 }
 

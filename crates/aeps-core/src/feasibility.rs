@@ -22,7 +22,7 @@ pub fn check_hover_feasible<M: PowerModel + ?Sized>(
     power: &PowerSystemConfig,
 ) -> Result<HoverMargin, CoreError> {
     let hover_w = model.power_w(&FlightState::hover());
-    let p_max_w = power.p_max_w();
+    let p_max_w = power.budget().p_max_w;
     if !(p_max_w > hover_w) {
         return Err(CoreError::CannotHover {
             mass_kg: model.mass_kg(),

@@ -152,8 +152,10 @@ impl ComplexityAccumulator {
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
 pub struct AgilityConfig {
-    /// Power reference (W): P_bus_peak. Default 460.
-    pub power_reference_w: f64,
+    /// Power reference (W). Default: absent, meaning the bus's P_bus_peak
+    /// ([`crate::bus::PowerBudget::bus_peak_w`], 460 W on the default bus); a value
+    /// given wins.
+    pub power_reference_w: Option<f64>,
     /// Curvature reference (1/m). Default 1.
     pub curvature_reference_per_m: f64,
     /// Safety reference (m). Default 3.
@@ -163,7 +165,7 @@ pub struct AgilityConfig {
 impl Default for AgilityConfig {
     fn default() -> Self {
         AgilityConfig {
-            power_reference_w: 460.0,
+            power_reference_w: None,
             curvature_reference_per_m: 1.0,
             safety_reference_m: 3.0,
         }
@@ -171,15 +173,22 @@ impl Default for AgilityConfig {
 }
 
 impl AgilityConfig {
-    /// `A = P_peak / P_ref + C_max / C_ref + S_min / S_ref`.
+    /// The power reference for a bus (W): the configured value, else its P_bus_peak.
+    #[must_use]
+    pub fn power_reference(&self, budget: &crate::bus::PowerBudget) -> f64 {
+        self.power_reference_w.unwrap_or(budget.bus_peak_w)
+    }
+    /// `A = P_peak / P_ref + C_max / C_ref + S_min / S_ref`, with `P_ref` from
+    /// [`AgilityConfig::power_reference`].
     #[must_use]
     pub fn agility(
         &self,
+        budget: &crate::bus::PowerBudget,
         peak_power_w: f64,
         max_curvature_per_m: f64,
         min_clearance_m: f64,
     ) -> f64 {
-        peak_power_w / self.power_reference_w
+        peak_power_w / self.power_reference(budget)
             + max_curvature_per_m / self.curvature_reference_per_m
             + min_clearance_m.max(0.0) / self.safety_reference_m
     }
@@ -256,6 +265,7 @@ impl MissionMetrics {
         complexity: &RunningStats,
         power: &PowerAccumulator,
         agility: &AgilityConfig,
+        budget: &crate::bus::PowerBudget,
     ) -> Self {
         MissionMetrics {
             safety_min_m: safety_min_m.max(0.0),
@@ -264,7 +274,7 @@ impl MissionMetrics {
             curvature_max_per_m: complexity.max,
             power_mean_w: power.mean_w(),
             power_peak_w: power.peak_w,
-            agility: agility.agility(power.peak_w, complexity.max, safety_min_m),
+            agility: agility.agility(budget, power.peak_w, complexity.max, safety_min_m),
         }
     }
 }
@@ -307,7 +317,14 @@ mod tests {
 
     #[test]
     fn agility_formula() {
-        let a = AgilityConfig::default().agility(230.0, 0.5, 1.5);
+        let budget = crate::bus::PowerSystemConfig::default().budget();
+        assert_eq!(budget.bus_peak_w, 460.0);
+        let a = AgilityConfig::default().agility(&budget, 230.0, 0.5, 1.5);
         assert!((a - 1.5).abs() < 1e-12);
+        let given = AgilityConfig {
+            power_reference_w: Some(230.0),
+            ..AgilityConfig::default()
+        };
+        assert!((given.agility(&budget, 230.0, 0.5, 1.5) - 2.0).abs() < 1e-12);
     }
 }

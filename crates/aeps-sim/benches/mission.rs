@@ -9,7 +9,7 @@
     reason = "criterion_main! generates an undocumented main"
 )]
 
-use aeps_sim::mission::{Ablation, Mission, MissionSpec};
+use aeps_sim::mission::{Mission, MissionSpec};
 use aeps_sim::plan::Case;
 use aeps_sim::scenario::load_scenario;
 use aeps_sim::telemetry::NullObserver;
@@ -23,14 +23,7 @@ fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("mission_high");
     g.sample_size(10);
     for case in [Case::Normal, Case::Aeps] {
-        let spec = MissionSpec {
-            scenario: &sc,
-            case,
-            trial: 0,
-            ablation: Ablation::None,
-            predictor: None,
-            inject_fault_at_s: None,
-        };
+        let spec = MissionSpec::new(&sc, case, 0);
         let r = Mission::run(&spec, &mut NullObserver).expect("runs");
         let t0 = std::time::Instant::now();
         let n = 3;

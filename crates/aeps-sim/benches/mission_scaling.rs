@@ -12,7 +12,7 @@
 //!
 //! Run: `cargo bench -p aeps-sim --bench mission_scaling`
 
-use aeps_sim::mission::{Ablation, Mission, MissionSpec};
+use aeps_sim::mission::{Mission, MissionSpec};
 use aeps_sim::plan::Case;
 use aeps_sim::scenario::{Scenario, ScenarioFile, load_scenario, validate};
 use aeps_sim::telemetry::NullObserver;
@@ -26,7 +26,7 @@ fn variant(base: &ScenarioFile, f: impl FnOnce(&mut ScenarioFile)) -> Scenario {
     let mut sf = base.clone();
     sf.simulation.time_limit_s = SIM_LIMIT_S;
     f(&mut sf);
-    validate(sf).unwrap_or_else(|(field, m)| panic!("{field}: {m}"))
+    validate(sf).unwrap_or_else(|e| panic!("{e}"))
 }
 
 /// Median wall seconds per simulated second over the missions of `sc`, and the mean
@@ -36,14 +36,7 @@ fn cost(sc: &Scenario) -> (f64, f64) {
     let mut sim = 0.0;
     for trial in 0..TRIALS {
         for case in [Case::Normal, Case::Aeps] {
-            let spec = MissionSpec {
-                scenario: sc,
-                case,
-                trial,
-                ablation: Ablation::None,
-                predictor: None,
-                inject_fault_at_s: None,
-            };
+            let spec = MissionSpec::new(sc, case, trial);
             let t0 = Instant::now();
             let r = Mission::run(&spec, &mut NullObserver).expect("mission runs");
             let wall = t0.elapsed().as_secs_f64();
@@ -59,7 +52,7 @@ fn main() {
     let base =
         load_scenario(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/high.toml"))
             .expect("scenario")
-            .file
+            .file()
             .clone();
     let base_dyn =
         base.world.vehicle_count + base.world.falling_object_count + base.world.uav_count;

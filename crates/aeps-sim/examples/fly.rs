@@ -2,7 +2,7 @@
 //!
 //! Run: `cargo run --release -p aeps-sim --example fly -- scenarios/high.toml 0`
 
-use aeps_sim::mission::{Ablation, Mission, MissionSpec};
+use aeps_sim::mission::{Mission, MissionSpec};
 use aeps_sim::plan::Case;
 use aeps_sim::scenario::load_scenario;
 use aeps_sim::telemetry::NullObserver;
@@ -19,14 +19,7 @@ fn main() {
         }
     };
     for case in [Case::Normal, Case::Aeps] {
-        let spec = MissionSpec {
-            scenario: &sc,
-            case,
-            trial,
-            ablation: Ablation::None,
-            predictor: None,
-            inject_fault_at_s: None,
-        };
+        let spec = MissionSpec::new(&sc, case, trial);
         match Mission::run(&spec, &mut NullObserver) {
             Ok(r) => println!("{r:#?}"),
             Err(e) => eprintln!("error: {e}"),

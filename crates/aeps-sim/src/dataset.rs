@@ -10,9 +10,10 @@
 //! section 6). One sample per knot; samples of one plan share a trajectory id.
 
 use crate::fly::uav::UavModel;
-use crate::mission::{Ablation, Mission, MissionSpec, stream_seed, streams, trial_seed};
+use crate::mission::{Ablation, Mission, MissionSpec};
 use crate::plan::Case;
 use crate::scenario::Scenario;
+use crate::seeds::Stream;
 use crate::telemetry::TelemetryObserver;
 use aeps_core::G;
 use aeps_core::Vec3;
@@ -92,22 +93,13 @@ pub fn generate(
     sc: &Scenario,
     trials: std::ops::Range<u64>,
     plan_stride: usize,
-) -> Result<Vec<PowerSample>, crate::world::WorldError> {
+) -> Result<Vec<PowerSample>, crate::Error> {
     let mut out = Vec::new();
     for trial in trials {
-        let spec = MissionSpec {
-            scenario: sc,
-            case: Case::Aeps,
-            trial,
-            ablation: Ablation::PhysicsPredictor,
-            predictor: None,
-            inject_fault_at_s: None,
-        };
+        let spec = MissionSpec::new(sc, Case::Aeps, trial).ablation(Ablation::PhysicsPredictor);
         let mut rec = PlanRecorder::default();
         Mission::run(&spec, &mut rec)?;
-        let seed = trial_seed(sc.master_seed, trial);
-        let wind = TurbulentWind::new(&sc.wind, stream_seed(seed, streams::WIND))
-            .map_err(|e| crate::world::WorldError::InvalidArgument(e.to_string()))?;
+        let wind = TurbulentWind::new(&sc.wind, spec.seeds.trial(trial).stage(Stream::Wind))?;
         for (pi, plan) in rec.plans.iter().enumerate().step_by(plan_stride.max(1)) {
             if plan.len() < 2 {
                 continue;
@@ -120,7 +112,7 @@ pub fn generate(
             let traj_id = trial * 1_000_000 + pi as u64;
             let t0 = plan[0].t_s;
             for (i, (k, f)) in plan.iter().zip(&feats).enumerate() {
-                let physics = sc.model.power_w(&FlightState {
+                let physics = sc.model().power_w(&FlightState {
                     velocity: k.velocity,
                     acceleration: k.acceleration,
                     wind: Vec3::ZERO,

@@ -17,6 +17,7 @@
 //! 9. [`mission`]: the stepped mission loop and its result.
 //! 10. [`dataset`]: labelled plans for the learned predictors.
 pub mod dataset;
+pub mod error;
 pub mod fly;
 pub mod mission;
 pub mod plan;
@@ -25,3 +26,5 @@ pub mod seeds;
 pub mod sense;
 pub mod telemetry;
 pub mod world;
+
+pub use error::{ConfigError, Error, Result, ScenarioError};

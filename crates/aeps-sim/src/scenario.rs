@@ -11,17 +11,19 @@
 //! The power, airframe-model, EMS, wind and metric sections deserialize straight into
 //! aeps-core's own configuration structs.
 
+use crate::error::ConfigError;
+pub use crate::error::ScenarioError;
 use crate::fly::uav::AirframeConfig;
 use crate::plan::PlannerConfig;
 use crate::sense::lidar::LidarConfig;
 use crate::world::WorldConfig;
+use aeps_core::bus::PowerBudget;
 use aeps_core::bus::PowerSystemConfig;
 use aeps_core::ems::{PredictiveConfig, RuleBasedConfig};
 use aeps_core::metrics::{AgilityConfig, ComplexityConfig};
 use aeps_core::propulsion::AnyPowerModel;
 use aeps_core::wind::WindConfig;
 use serde::{Deserialize, Serialize};
-use std::fmt;
 use std::path::Path;
 
 /// Largest scenario file read (bytes).
@@ -139,48 +141,40 @@ pub struct MetricsConfig {
     pub complexity: ComplexityConfig,
 }
 
-/// A validated scenario.
+/// A validated scenario: the file's content, every field checked, and the values
+/// derived from it once ([`Scenario::budget`], [`Scenario::model`]). Built only by
+/// [`validate`] (and the loaders that call it), so it cannot be changed after it was
+/// checked; read its fields through `Deref` to [`ScenarioFile`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct Scenario {
-    /// The file's content, every field checked.
-    pub file: ScenarioFile,
+    file: ScenarioFile,
+    model: AnyPowerModel,
+    budget: PowerBudget,
+}
+
+impl Scenario {
+    /// The file's content as validated.
+    #[must_use]
+    pub fn file(&self) -> &ScenarioFile {
+        &self.file
+    }
     /// The airframe's power model.
-    pub model: AnyPowerModel,
+    #[must_use]
+    pub fn model(&self) -> &AnyPowerModel {
+        &self.model
+    }
+    /// What the power system can deliver (P_max, capacitor peak, bus peak), derived
+    /// once from `power`.
+    #[must_use]
+    pub fn budget(&self) -> &PowerBudget {
+        &self.budget
+    }
 }
 
 impl std::ops::Deref for Scenario {
     type Target = ScenarioFile;
     fn deref(&self) -> &ScenarioFile {
         &self.file
-    }
-}
-
-/// A scenario error: where, which field, what is wrong.
-#[derive(Clone, Debug, PartialEq, thiserror::Error)]
-pub struct ScenarioError {
-    /// File name as given.
-    pub file: String,
-    /// 1-based line (0 when unknown).
-    pub line: usize,
-    /// 1-based column (0 when unknown).
-    pub column: usize,
-    /// Dotted field path (may be empty for a syntax error).
-    pub field: String,
-    /// What is wrong and how to fix it.
-    pub message: String,
-}
-
-impl fmt::Display for ScenarioError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{}", self.file)?;
-        if self.line > 0 {
-            write!(f, ":{}:{}", self.line, self.column)?;
-        }
-        if self.field.is_empty() {
-            write!(f, ": {}", self.message)
-        } else {
-            write!(f, ": {}: {}", self.field, self.message)
-        }
     }
 }
 
@@ -249,8 +243,8 @@ pub fn parse_scenario(src: &str, file: &str) -> Result<Scenario, ScenarioError> 
             file: file.to_string(),
             line,
             column,
-            field: String::new(),
-            message: format!("TOML syntax error: {}", e.message().trim()),
+            path: String::new(),
+            reason: format!("TOML syntax error: {}", e.message().trim()),
         }
     })?;
     let parsed: Result<ScenarioFile, _> = serde_path_to_error::deserialize(de);
@@ -258,23 +252,22 @@ pub fn parse_scenario(src: &str, file: &str) -> Result<Scenario, ScenarioError> 
         let path = e.path().to_string();
         let inner = e.into_inner();
         let (line, column) = inner.span().map_or((0, 0), |s| line_col(src, s.start));
-        let field = if path == "." { String::new() } else { path };
         ScenarioError {
             file: file.to_string(),
             line,
             column,
-            field,
-            message: improve_message(inner.message()),
+            path: if path == "." { String::new() } else { path },
+            reason: improve_message(inner.message()),
         }
     })?;
-    validate(sf).map_err(|(field, message)| {
-        let (line, column) = span_of(src, &field).map_or((0, 0), |s| line_col(src, s.start));
+    validate(sf).map_err(|e| {
+        let (line, column) = span_of(src, &e.path).map_or((0, 0), |s| line_col(src, s.start));
         ScenarioError {
             file: file.to_string(),
             line,
             column,
-            field,
-            message,
+            path: e.path,
+            reason: e.reason,
         }
     })
 }
@@ -282,12 +275,12 @@ pub fn parse_scenario(src: &str, file: &str) -> Result<Scenario, ScenarioError> 
 /// Read, parse and validate a scenario file.
 pub fn load_scenario(path: &Path) -> Result<Scenario, ScenarioError> {
     let name = path.display().to_string();
-    let err = |message: String| ScenarioError {
+    let err = |reason: String| ScenarioError {
         file: name.clone(),
         line: 0,
         column: 0,
-        field: String::new(),
-        message,
+        path: String::new(),
+        reason,
     };
     let meta = std::fs::metadata(path).map_err(|e| err(format!("cannot read: {e}")))?;
     if meta.len() > MAX_SCENARIO_BYTES {
@@ -300,59 +293,94 @@ pub fn load_scenario(path: &Path) -> Result<Scenario, ScenarioError> {
     parse_scenario(&src, &name)
 }
 
-/// Split "section.field reason" or "field must be ..." messages into (path, message).
-fn split_field(msg: &str) -> (String, String) {
-    match msg.split_once(' ') {
-        Some((field, rest)) if field.contains('.') && !field.ends_with(':') => {
-            (field.trim_end_matches(':').to_string(), rest.to_string())
-        }
-        Some((field, rest)) if field.ends_with(':') && field.contains('.') => (
-            field.trim_end_matches(':').to_string(),
-            rest.trim().to_string(),
-        ),
-        _ => (String::new(), msg.to_string()),
+/// Longest scenario name (it names the run folder).
+pub const MAX_NAME_LEN: usize = 64;
+
+/// Check a scenario name: it becomes a folder name (`runs/<name>`), so it may hold
+/// only ASCII letters, digits, `-`, `_` and `.`, must start with a letter or digit and
+/// be at most [`MAX_NAME_LEN`] characters long; `..` and `/` can then never appear.
+pub fn check_name(name: &str) -> Result<(), ConfigError> {
+    let ok_char = |c: char| c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.');
+    let starts_ok = name
+        .chars()
+        .next()
+        .is_some_and(|c| c.is_ascii_alphanumeric());
+    if name.is_empty() {
+        return Err(ConfigError::new("name", "must not be empty"));
+    }
+    if !starts_ok || !name.chars().all(ok_char) || name.len() > MAX_NAME_LEN {
+        return Err(ConfigError::new(
+            "name",
+            format!(
+                "must be 1..={MAX_NAME_LEN} ASCII letters, digits, '-', '_' or '.', starting with a letter or digit (it names the run folder runs/<name>), got {name:?}"
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// `lo <= v <= hi` and finite, else an error naming `path`.
+fn within(path: &str, v: f64, lo: f64, hi: f64, unit: &str) -> Result<(), ConfigError> {
+    if v.is_finite() && v >= lo && v <= hi {
+        Ok(())
+    } else {
+        Err(ConfigError::new(
+            path,
+            format!("must be within {lo}..{hi}{unit}, got {v}"),
+        ))
+    }
+}
+
+/// A value given in place of a derived one must be finite and > 0.
+fn positive_if_given(path: &str, v: Option<f64>) -> Result<(), ConfigError> {
+    match v {
+        Some(v) if !(v.is_finite() && v > 0.0) => Err(ConfigError::new(
+            path,
+            format!("must be a finite number > 0 (or left out for the derived value), got {v}"),
+        )),
+        _ => Ok(()),
+    }
+}
+
+/// A configuration error of another module, as a scenario error.
+fn config(e: crate::Error) -> ConfigError {
+    match e {
+        crate::Error::Config(c) => c,
+        other => ConfigError::new("", other.to_string()),
     }
 }
 
 /// The pure check of a parsed scenario: ranges, resource bounds and physical
-/// feasibility. Errors are `(field path, message)`.
-pub fn validate(sf: ScenarioFile) -> Result<Scenario, (String, String)> {
-    let from_core = |e: aeps_core::CoreError| split_field(&e.to_string());
-    let from_world = |e: crate::world::WorldError| split_field(&e.to_string());
-    if sf.name.trim().is_empty() {
-        return Err(("name".into(), "must not be empty".into()));
-    }
-    sf.world.validate().map_err(from_world)?;
-    sf.lidar.validate().map_err(from_world)?;
+/// feasibility; the values derived from it are built here, once.
+pub fn validate(sf: ScenarioFile) -> Result<Scenario, ConfigError> {
+    check_name(&sf.name)?;
+    sf.world.validate().map_err(config)?;
+    sf.lidar.validate().map_err(config)?;
     let r = &sf.route;
-    if !(r.length_m.is_finite() && (20.0..=20_000.0).contains(&r.length_m)) {
-        return Err((
-            "route.length_m".into(),
-            format!("must be within 20..20000 m, got {}", r.length_m),
-        ));
-    }
+    within("route.length_m", r.length_m, 20.0, 20_000.0, " m")?;
     if !(r.altitude_m.is_finite() && r.altitude_m > 1.0 && r.altitude_m < 120.0) {
-        return Err((
-            "route.altitude_m".into(),
+        return Err(ConfigError::new(
+            "route.altitude_m",
             format!("must be within 1..120 m, got {}", r.altitude_m),
         ));
     }
-    sf.airframe
+    sf.airframe.validate()?;
+    sf.power
         .validate()
-        .map_err(|(f, m)| (f.to_string(), m))?;
-    sf.power.validate().map_err(from_core)?;
-    sf.wind.validate().map_err(from_core)?;
-    sf.planner.validate().map_err(|(f, m)| (f.to_string(), m))?;
+        .map_err(|e| config(crate::Error::from(e)))?;
+    sf.wind
+        .validate()
+        .map_err(|e| config(crate::Error::from(e)))?;
+    sf.planner.validate()?;
+    positive_if_given(
+        "ems.predictive.precharge_power_w",
+        sf.ems.predictive.precharge_power_w,
+    )?;
     let s = &sf.simulation;
-    if !(s.dt_s.is_finite() && (1e-4..=0.05).contains(&s.dt_s)) {
-        return Err((
-            "simulation.dt_s".into(),
-            format!("must be within 0.0001..0.05 s, got {}", s.dt_s),
-        ));
-    }
+    within("simulation.dt_s", s.dt_s, 1e-4, 0.05, " s")?;
     if !(s.time_limit_s.is_finite() && s.time_limit_s > 1.0 && s.time_limit_s <= 3600.0) {
-        return Err((
-            "simulation.time_limit_s".into(),
+        return Err(ConfigError::new(
+            "simulation.time_limit_s",
             format!("must be within 1..3600 s, got {}", s.time_limit_s),
         ));
     }
@@ -361,8 +389,8 @@ pub fn validate(sf: ScenarioFile) -> Result<Scenario, (String, String)> {
         ("simulation.lidar_log_hz", s.lidar_log_hz),
     ] {
         if !(v.is_finite() && v > 0.0 && v <= 1.0 / s.dt_s + 1e-9) {
-            return Err((
-                f.into(),
+            return Err(ConfigError::new(
+                f,
                 format!(
                     "must be > 0 and at most the physics rate {} Hz, got {v}",
                     1.0 / s.dt_s
@@ -371,14 +399,14 @@ pub fn validate(sf: ScenarioFile) -> Result<Scenario, (String, String)> {
         }
     }
     if sf.lidar.rate_hz > 1.0 / s.dt_s + 1e-9 {
-        return Err((
-            "lidar.rate_hz".into(),
+        return Err(ConfigError::new(
+            "lidar.rate_hz",
             format!("must be at most the physics rate {} Hz", 1.0 / s.dt_s),
         ));
     }
     let m = &sf.metrics.agility;
+    positive_if_given("metrics.agility.power_reference_w", m.power_reference_w)?;
     for (f, v) in [
-        ("metrics.agility.power_reference_w", m.power_reference_w),
         (
             "metrics.agility.curvature_reference_per_m",
             m.curvature_reference_per_m,
@@ -390,13 +418,21 @@ pub fn validate(sf: ScenarioFile) -> Result<Scenario, (String, String)> {
         ),
     ] {
         if !(v.is_finite() && v > 0.0) {
-            return Err((f.into(), format!("must be a finite number > 0, got {v}")));
+            return Err(ConfigError::new(
+                f,
+                format!("must be a finite number > 0, got {v}"),
+            ));
         }
     }
     let model = AnyPowerModel::from(&sf.airframe.power_model);
     aeps_core::feasibility::check_hover_feasible(&model, &sf.power)
-        .map_err(|e| ("power".to_string(), e.to_string()))?;
-    Ok(Scenario { file: sf, model })
+        .map_err(|e| config(crate::Error::from(e)))?;
+    let budget = sf.power.budget();
+    Ok(Scenario {
+        file: sf,
+        model,
+        budget,
+    })
 }
 
 #[cfg(test)]
@@ -407,7 +443,8 @@ mod tests {
     fn minimal_scenario_gets_defaults() {
         let s = parse_scenario("name = \"t\"\n", "t.toml").unwrap();
         assert_eq!(s.simulation.dt_s, 0.01);
-        assert_eq!(s.power.p_max_w(), 160.0);
+        assert_eq!(s.budget().p_max_w, 160.0);
+        assert_eq!(s.budget().bus_peak_w, 460.0);
     }
 
     #[test]
@@ -415,8 +452,8 @@ mod tests {
         let e = parse_scenario("name = \"t\"\n[power.battery]\nmax_pwer_w = 3\n", "t.toml")
             .unwrap_err();
         assert_eq!(e.line, 3, "{e}");
-        assert!(e.message.contains("did you mean `max_power_w`"), "{e}");
-        assert!(e.field.contains("power.battery"), "{e}");
+        assert!(e.reason.contains("did you mean `max_power_w`"), "{e}");
+        assert!(e.path.contains("power.battery"), "{e}");
     }
 
     #[test]
@@ -427,10 +464,10 @@ mod tests {
         )
         .unwrap_err();
         assert_eq!(
-            (e.line, e.field.as_str()),
+            (e.line, e.path.as_str()),
             (4, "power.battery.max_power_w"),
             "{e}"
         );
-        assert!(e.message.contains("-5"), "{e}");
+        assert!(e.reason.contains("-5"), "{e}");
     }
 }

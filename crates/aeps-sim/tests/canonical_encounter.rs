@@ -88,10 +88,10 @@ fn canonical_plan() -> (Plan, f64, f64) {
         Case::Aeps,
         route,
         model,
-        160.0,
-        300.0,
+        &PowerSystemConfig::default().budget(),
         12.0,
-    );
+    )
+    .expect("planner");
     let mut power = PowerSystemConfig::default();
     power.fuel_cell.initial_power_w = 30.0;
     let mut bus = PowerBus::new(&power).unwrap();

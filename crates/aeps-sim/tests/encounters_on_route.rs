@@ -1,7 +1,7 @@
 //! Every mission of every flyable shipped scenario, for its first 20 seeds, meets at
 //! least one dynamic obstacle within lidar range (counted by the mission, not assumed).
 
-use aeps_sim::mission::{Ablation, Mission, MissionSpec};
+use aeps_sim::mission::{Mission, MissionSpec};
 use aeps_sim::plan::Case;
 use aeps_sim::scenario::load_scenario;
 use aeps_sim::telemetry::NullObserver;
@@ -24,14 +24,7 @@ fn first_20_seeds_of_shipped_scenarios_have_encounters() {
         flyable += 1;
         let mut counts = Vec::new();
         for trial in 0..20 {
-            let spec = MissionSpec {
-                scenario: &sc,
-                case: Case::Normal,
-                trial,
-                ablation: Ablation::None,
-                predictor: None,
-                inject_fault_at_s: None,
-            };
+            let spec = MissionSpec::new(&sc, Case::Normal, trial);
             let r = Mission::run(&spec, &mut NullObserver).unwrap();
             assert!(
                 r.encounters >= 1,

@@ -2,7 +2,13 @@
 //! first hit as rapier's query pipeline, to 1e-4 m and the same obstacle, on thousands
 //! of random rays in generated worlds with vehicles, UAVs and tumbling falling objects.
 
-use aeps_sim::seeds::noise::uniform;
+use aeps_sim::seeds::noise::{hash4, unit_interval};
+
+/// A uniform test draw keyed by `(seed, key, a, b)` (test-only keys, outside the
+/// engine's streams).
+fn uniform(seed: u64, key: u64, a: u64, b: u64) -> f64 {
+    unit_interval(hash4(seed, key, a, b))
+}
 use aeps_sim::world::route::PatrolRoute;
 use aeps_sim::world::{ObstacleClass, World, WorldConfig};
 

@@ -1,9 +1,9 @@
 //! The same seed gives bit-identical mission results and telemetry; different seeds
 //! give different worlds; both cases of a trial fly the same world.
 
-use aeps_sim::mission::{Ablation, Mission, MissionSpec};
+use aeps_sim::mission::{Mission, MissionSpec};
 use aeps_sim::plan::Case;
-use aeps_sim::scenario::{Scenario, parse_scenario};
+use aeps_sim::scenario::{Scenario, parse_scenario, validate};
 use aeps_sim::telemetry::Recorder;
 
 fn scenario() -> Scenario {
@@ -12,10 +12,13 @@ fn scenario() -> Scenario {
         "/../../scenarios/high.toml"
     ))
     .expect("shipped scenario");
-    let mut sc = parse_scenario(&src, "high.toml").expect("valid");
+    let mut file = parse_scenario(&src, "high.toml")
+        .expect("valid")
+        .file()
+        .clone();
     // A shorter patrol keeps the test quick; everything else is the shipped scenario.
-    sc.file.route.length_m = 150.0;
-    sc
+    file.route.length_m = 150.0;
+    validate(file).expect("valid")
 }
 
 fn digest(rec: &Recorder) -> String {
@@ -43,14 +46,7 @@ fn digest(rec: &Recorder) -> String {
 fn same_seed_same_bits() {
     let sc = scenario();
     for case in [Case::Normal, Case::Aeps] {
-        let spec = MissionSpec {
-            scenario: &sc,
-            case,
-            trial: 3,
-            ablation: Ablation::None,
-            predictor: None,
-            inject_fault_at_s: None,
-        };
+        let spec = MissionSpec::new(&sc, case, 3);
         let (mut r1, mut r2) = (Recorder::default(), Recorder::default());
         let a = Mission::run(&spec, &mut r1).expect("runs");
         let b = Mission::run(&spec, &mut r2).expect("runs");
@@ -67,14 +63,7 @@ fn same_seed_same_bits() {
 fn different_seeds_differ_and_cases_share_the_world() {
     let sc = scenario();
     let run = |trial, case| {
-        let spec = MissionSpec {
-            scenario: &sc,
-            case,
-            trial,
-            ablation: Ablation::None,
-            predictor: None,
-            inject_fault_at_s: None,
-        };
+        let spec = MissionSpec::new(&sc, case, trial);
         let mut rec = Recorder::default();
         let r = Mission::run(&spec, &mut rec).expect("runs");
         (r, rec)
@@ -98,14 +87,7 @@ fn different_seeds_differ_and_cases_share_the_world() {
 #[test]
 fn injected_fault_is_a_numerical_fault_outcome() {
     let sc = scenario();
-    let spec = MissionSpec {
-        scenario: &sc,
-        case: Case::Aeps,
-        trial: 0,
-        ablation: Ablation::None,
-        predictor: None,
-        inject_fault_at_s: Some(2.0),
-    };
+    let spec = MissionSpec::new(&sc, Case::Aeps, 0).inject_fault_at(2.0);
     let r =
         Mission::run(&spec, &mut Recorder::default()).expect("a fault is an outcome, not an error");
     assert_eq!(r.outcome, aeps_sim::mission::Outcome::NumericalFault);

@@ -5,7 +5,7 @@
 //! patrol plans alone break it at route corners (a polyline corner at 5 m/s asks for
 //! about 50 m/s^2), so this test can fail.
 
-use aeps_sim::mission::{Ablation, Mission, MissionSpec};
+use aeps_sim::mission::{Mission, MissionSpec};
 use aeps_sim::plan::Case;
 use aeps_sim::scenario::load_scenario;
 use aeps_sim::telemetry::NullObserver;
@@ -18,14 +18,7 @@ fn every_plan_respects_its_modes_acceleration_limit() {
         let sc = load_scenario(&dir.join(name)).unwrap();
         for trial in 0..3 {
             for case in [Case::Normal, Case::Aeps] {
-                let spec = MissionSpec {
-                    scenario: &sc,
-                    case,
-                    trial,
-                    ablation: Ablation::None,
-                    predictor: None,
-                    inject_fault_at_s: None,
-                };
+                let spec = MissionSpec::new(&sc, case, trial);
                 let r = Mission::run(&spec, &mut NullObserver).unwrap();
                 println!(
                     "{name} trial {trial} {}: {} replans, {} avoidances, QP {} solved / {} failed \

@@ -22,10 +22,10 @@ fn planner(max_iter: u32) -> Planner {
         Case::Normal,
         route,
         model,
-        160.0,
-        300.0,
+        &PowerSystemConfig::default().budget(),
         12.0,
-    );
+    )
+    .expect("planner");
     p.set_smoother_settings(&SmootherConfig {
         max_iter,
         ..SmootherConfig::default()

@@ -31,8 +31,8 @@ fn syntax_error_has_line_and_column() {
 fn unknown_field_suggests_the_nearest() {
     let src = high().replace("slew_w_per_s = 10.0", "slew_w_per_sec = 10.0");
     let e = err(&src);
-    assert_eq!(e.field, "power.fuel_cell.slew_w_per_sec", "{e}");
-    assert!(e.message.contains("did you mean `slew_w_per_s`"), "{e}");
+    assert_eq!(e.path, "power.fuel_cell.slew_w_per_sec", "{e}");
+    assert!(e.reason.contains("did you mean `slew_w_per_s`"), "{e}");
     assert!(e.line > 1, "{e}");
 }
 
@@ -40,7 +40,7 @@ fn unknown_field_suggests_the_nearest() {
 fn wrong_type_names_the_field() {
     let src = high().replace("capacitance_f = 1000.0", "capacitance_f = \"big\"");
     let e = err(&src);
-    assert_eq!(e.field, "power.ultracapacitor.capacitance_f", "{e}");
+    assert_eq!(e.path, "power.ultracapacitor.capacitance_f", "{e}");
     assert!(e.line > 1, "{e}");
 }
 
@@ -48,7 +48,7 @@ fn wrong_type_names_the_field() {
 fn out_of_range_points_at_the_key() {
     let src = high().replace("esr_ohm = 0.002", "esr_ohm = -0.002");
     let e = err(&src);
-    assert_eq!(e.field, "power.ultracapacitor.esr_ohm", "{e}");
+    assert_eq!(e.path, "power.ultracapacitor.esr_ohm", "{e}");
     let line = src.lines().position(|l| l.starts_with("esr_ohm")).unwrap() + 1;
     assert_eq!(e.line, line, "{e}");
 }
@@ -61,11 +61,9 @@ fn infeasible_power_system_names_the_shortfall() {
     ))
     .unwrap();
     let e = err(&src);
-    assert_eq!(e.field, "power", "{e}");
+    assert_eq!(e.path, "power", "{e}");
     assert!(
-        e.message.contains("16.0 W")
-            && e.message.contains("81.9 W")
-            && e.message.contains("65.9 W"),
+        e.reason.contains("16.0 W") && e.reason.contains("81.9 W") && e.reason.contains("65.9 W"),
         "{e}"
     );
 }
@@ -74,10 +72,10 @@ fn infeasible_power_system_names_the_shortfall() {
 fn absurd_sizes_are_refused_with_the_limit() {
     let src = high().replace("vehicle_count = 10 ", "vehicle_count = 10000000 ");
     let e = err(&src);
-    assert!(e.field.starts_with("world."), "{e}");
+    assert!(e.path.starts_with("world."), "{e}");
     let src = high().replace("azimuth_steps = 180", "azimuth_steps = 100000000");
     let e = err(&src);
-    assert!(e.field.starts_with("lidar."), "{e}");
+    assert!(e.path.starts_with("lidar."), "{e}");
 }
 
 fn mutate(src: &str, ops: &[(usize, u8, u8)]) -> String {

@@ -8,9 +8,10 @@
 
 use aeps_core::Vec3;
 use aeps_core::predictor::Knot;
+use aeps_sim::Error;
 use aeps_sim::plan::smoother::{
-    Smoother, SmootherConfig, SmootherError, SmootherMethod, SmootherProblem,
-    SmootherProblemBuilder, SmootherSolution, SmootherStatus, fallback_brake_and_climb,
+    Smoother, SmootherConfig, SmootherMethod, SmootherProblem, SmootherProblemBuilder,
+    SmootherSolution, SmootherStatus, fallback_brake_and_climb,
 };
 
 const G: f64 = 9.80665;
@@ -230,7 +231,7 @@ fn nan_and_out_of_range_input_is_an_error() {
         velocity: nan,
         ..start()
     };
-    let cases: Vec<(&str, Result<SmootherProblem, SmootherError>)> = vec![
+    let cases: Vec<(&str, Result<SmootherProblem, Error>)> = vec![
         ("start", SmootherProblem::builder(&cfg, bad_start).build()),
         ("waypoint", dodge(&cfg).waypoint(5, nan).build()),
         (
@@ -285,7 +286,7 @@ fn nan_and_out_of_range_input_is_an_error() {
         let e = r.expect_err(what);
         assert!(!e.to_string().is_empty());
         if what == "waypoint" {
-            assert!(matches!(e, SmootherError::NonFinite { .. }), "{e}");
+            assert!(matches!(e, Error::NonFinite { .. }), "{e}");
             assert!(e.to_string().contains("waypoint"), "{e}");
         }
     }

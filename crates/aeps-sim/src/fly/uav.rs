@@ -27,6 +27,7 @@
 //! and the aerodynamic body force of the power model (drag and fuselage lift, from
 //! the air-relative velocity, so wind acts through it) drive the rapier body.
 
+use crate::ConfigError;
 use crate::plan::trajectory::{sample_jerk, sample_trajectory};
 use aeps_core::G;
 use aeps_core::Vec3;
@@ -87,14 +88,14 @@ impl Default for AirframeConfig {
 }
 
 impl AirframeConfig {
-    /// Check the ranges. Errors are `(field path, message)`.
-    pub fn validate(&self) -> Result<(), (&'static str, String)> {
+    /// Check the ranges.
+    pub fn validate(&self) -> Result<(), ConfigError> {
         if !self
             .size_m
             .iter()
             .all(|s| s.is_finite() && *s > 0.01 && *s < 5.0)
         {
-            return Err((
+            return Err(ConfigError::new(
                 "airframe.size_m",
                 format!("each side must be within 0.01..5 m, got {:?}", self.size_m),
             ));
@@ -112,12 +113,15 @@ impl AirframeConfig {
         ];
         for (f, v, lo, hi) in checks {
             if !(v.is_finite() && v >= lo && v <= hi) {
-                return Err((f, format!("must be within {lo}..{hi}, got {v}")));
+                return Err(ConfigError::new(
+                    f,
+                    format!("must be within {lo}..{hi}, got {v}"),
+                ));
             }
         }
         let m = AnyPowerModel::from(&self.power_model).mass_kg();
         if !(m.is_finite() && m > 0.05 && m < 100.0) {
-            return Err((
+            return Err(ConfigError::new(
                 "airframe.power_model",
                 format!("airframe mass must be within 0.05..100 kg, got {m}"),
             ));

@@ -1,15 +1,15 @@
 //! One mission: the loop of DESIGN.md section 3, from a validated scenario, a case
 //! and a trial index to a [`MissionResult`].
 //!
-//! Seeds: trial `i` of a scenario with master seed `m` uses `trial_seed(m, i)`, and
-//! every stream (route, world entities, wind, lidar noise) is keyed from it, never
-//! from a thread or from how many draws came before, so the normal and the AEPS case
-//! of a trial fly the same world and meet the same gusts.
+//! Seeds: trial `i` under master seed `m` takes `Seeds::new(m).trial(i)`, and every
+//! stream (route, world entities, wind, lidar noise) is keyed from it
+//! ([`crate::seeds`]), never from a thread or from how many draws came before, so the
+//! normal and the AEPS case of a trial fly the same world and meet the same gusts.
 
 use crate::fly::uav::UavModel;
 use crate::plan::{Case, ObstacleTrack, Plan, PlanInput, PlanKind, Planner};
 use crate::scenario::Scenario;
-use crate::seeds::noise::{hash4, splitmix64};
+use crate::seeds::{Seeds, Stream};
 use crate::sense::lidar::Lidar;
 use crate::sense::tracker::{Tracker, TrackerConfig};
 use crate::telemetry::{EventLevel, PowerFrame, StepFrame, TelemetryObserver, UavFrame};
@@ -24,30 +24,6 @@ use aeps_core::metrics::{ComplexityAccumulator, MissionMetrics, PowerAccumulator
 use aeps_core::predictor::{OraclePredictor, PhysicsPredictor, PowerPredictor};
 use aeps_core::wind::{TurbulentWind, WindField};
 use serde::{Deserialize, Serialize};
-
-/// Stream ids for seeds derived from a trial seed.
-pub mod streams {
-    /// The patrol route.
-    pub const ROUTE: u64 = 1;
-    /// World entities.
-    pub const WORLD: u64 = 2;
-    /// Wind field.
-    pub const WIND: u64 = 3;
-    /// Lidar noise.
-    pub const LIDAR: u64 = 4;
-}
-
-/// The seed of trial `trial` under `master_seed`.
-#[must_use]
-pub fn trial_seed(master_seed: u64, trial: u64) -> u64 {
-    splitmix64(master_seed ^ splitmix64(trial.wrapping_add(0x5eed)))
-}
-
-/// Seed of one stream of a trial.
-#[must_use]
-pub fn stream_seed(trial_seed: u64, stream: u64) -> u64 {
-    hash4(trial_seed, stream, 0, 0)
-}
 
 /// Ablations of the AEPS case (DESIGN.md section 4; issue 7).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -203,10 +179,13 @@ fn f64_or_nan<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
     Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
 }
 
-/// What to fly.
+/// What to fly: [`MissionSpec::new`], then the optional settings.
+#[derive(Clone, Copy)]
 pub struct MissionSpec<'a> {
     /// The scenario.
     pub scenario: &'a Scenario,
+    /// The seed tree (default: the scenario's master seed).
+    pub seeds: Seeds,
     /// Which case.
     pub case: Case,
     /// Trial index.
@@ -217,6 +196,47 @@ pub struct MissionSpec<'a> {
     pub predictor: Option<&'a dyn PowerPredictor>,
     /// Inject a NaN into the state at this time (s), for fault tests.
     pub inject_fault_at_s: Option<f64>,
+}
+
+impl<'a> MissionSpec<'a> {
+    /// Trial `trial` of `case` in `scenario`, under the scenario's master seed, with
+    /// no ablation, the physics predictor and no injected fault.
+    #[must_use]
+    pub fn new(scenario: &'a Scenario, case: Case, trial: u64) -> Self {
+        MissionSpec {
+            scenario,
+            seeds: Seeds::new(scenario.master_seed),
+            case,
+            trial,
+            ablation: Ablation::None,
+            predictor: None,
+            inject_fault_at_s: None,
+        }
+    }
+    /// Under another master seed's tree.
+    #[must_use]
+    pub fn seeds(mut self, seeds: Seeds) -> Self {
+        self.seeds = seeds;
+        self
+    }
+    /// With an AEPS ablation.
+    #[must_use]
+    pub fn ablation(mut self, ablation: Ablation) -> Self {
+        self.ablation = ablation;
+        self
+    }
+    /// With a learned predictor for the AEPS case.
+    #[must_use]
+    pub fn predictor(mut self, predictor: Option<&'a dyn PowerPredictor>) -> Self {
+        self.predictor = predictor;
+        self
+    }
+    /// With a NaN injected into the UAV state from `t_s` on (fault tests).
+    #[must_use]
+    pub fn inject_fault_at(mut self, t_s: f64) -> Self {
+        self.inject_fault_at_s = Some(t_s);
+        self
+    }
 }
 
 enum Strategy {
@@ -247,26 +267,26 @@ impl Mission {
     pub fn run(
         spec: &MissionSpec<'_>,
         obs: &mut dyn TelemetryObserver,
-    ) -> Result<MissionResult, crate::world::WorldError> {
+    ) -> Result<MissionResult, crate::Error> {
         let sc = spec.scenario;
-        let seed = trial_seed(sc.master_seed, spec.trial);
+        let seeds = spec.seeds.trial(spec.trial);
+        let seed = seeds.seed();
         let route = PatrolRoute::along_streets(
             &sc.world,
             sc.route.length_m,
             sc.route.altitude_m,
-            stream_seed(seed, streams::ROUTE),
+            seeds.stage(Stream::Route),
         )?;
-        let mut world = World::generate(&sc.world, &route, stream_seed(seed, streams::WORLD))?;
+        let mut world = World::generate(&sc.world, &route, seeds.stage(Stream::World))?;
         let uav_cfg = sc.airframe;
         let mut uav = UavModel::new(uav_cfg);
         let start = route.waypoints[0];
         let h = world.insert_uav(uav.mass_kg(), uav_cfg.half_extents_m(), start)?;
         let hull_radius = v3(uav_cfg.half_extents_m()).norm();
-        let wind = TurbulentWind::new(&sc.wind, stream_seed(seed, streams::WIND))
-            .map_err(|e| crate::world::WorldError::InvalidArgument(e.to_string()))?;
-        let mut bus = PowerBus::new(&sc.power)
-            .map_err(|e| crate::world::WorldError::InvalidArgument(e.to_string()))?;
-        let p_max = sc.power.p_max_w();
+        let wind = TurbulentWind::new(&sc.wind, seeds.stage(Stream::Wind))?;
+        let mut bus = PowerBus::new(&sc.power)?;
+        let budget = *sc.budget();
+        let p_max = budget.p_max_w;
         let mut strategy = match spec.case {
             Case::Normal => Strategy::Rule(RuleBasedStrategy::new(sc.ems.rule_based)),
             Case::Aeps => {
@@ -292,14 +312,13 @@ impl Mission {
             spec.case,
             route.clone(),
             *uav.model(),
-            p_max,
-            sc.power.ultracapacitor.max_power_w,
+            &budget,
             sc.route.altitude_m,
-        );
+        )?;
         let mut lidar = Lidar::new(sc.lidar.clone())?;
         let mut tracker = Tracker::new(TrackerConfig::default())?;
         let mut encounters = EncounterCounter::new();
-        let lidar_seed = stream_seed(seed, streams::LIDAR);
+        let lidar_seed = seeds.stage(Stream::Lidar);
 
         let statics: Vec<ObstacleState> = world
             .obstacles()
@@ -605,7 +624,8 @@ impl Mission {
             .copied()
             .fold(f64::INFINITY, f64::min)
             .max(0.0);
-        let metrics = MissionMetrics::from_parts(safety_min, &stats, &power, &sc.metrics.agility);
+        let metrics =
+            MissionMetrics::from_parts(safety_min, &stats, &power, &sc.metrics.agility, &budget);
         let nan_if = |n: u32, s: f64| if n > 0 { s / f64::from(n) } else { f64::NAN };
         let fin = |x: f64| if x.is_finite() { x } else { -1.0 };
         Ok(MissionResult {

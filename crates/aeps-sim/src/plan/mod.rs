@@ -20,7 +20,7 @@
 
 use aeps_core::G;
 use aeps_core::Vec3;
-use aeps_core::bus::BusState;
+use aeps_core::bus::{BusState, PowerBudget};
 use aeps_core::ems::{EnergyStrategy, ProfileView};
 use aeps_core::power_motion::PowerMotion;
 use aeps_core::predictor::{Knot, PowerEstimate, PowerPredictor};
@@ -31,11 +31,12 @@ pub mod smoother;
 pub mod trajectory;
 
 use crate::plan::smoother::{
-    Smoother, SmootherConfig, SmootherError, SmootherMethod, SmootherProblem, SmootherStatus,
+    Smoother, SmootherConfig, SmootherMethod, SmootherProblem, SmootherStatus,
     fallback_brake_and_climb,
 };
 use crate::plan::trajectory::sample_trajectory;
 use crate::world::route::PatrolRoute;
+use crate::{ConfigError, Error};
 
 /// The normal case's fixed avoidance setting (DESIGN.md section 4).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -137,8 +138,8 @@ impl Default for PlannerConfig {
 }
 
 impl PlannerConfig {
-    /// Check the ranges. Errors are `(field path, message)`.
-    pub fn validate(&self) -> Result<(), (&'static str, String)> {
+    /// Check the ranges.
+    pub fn validate(&self) -> Result<(), ConfigError> {
         let a = &self.aeps;
         let checks = [
             ("planner.replan_hz", self.replan_hz, 0.1, 50.0),
@@ -184,11 +185,14 @@ impl PlannerConfig {
         ];
         for (f, v, lo, hi) in checks {
             if !(v.is_finite() && v >= lo && v <= hi) {
-                return Err((f, format!("must be within {lo}..{hi}, got {v}")));
+                return Err(ConfigError::new(
+                    f,
+                    format!("must be within {lo}..{hi}, got {v}"),
+                ));
             }
         }
         if !(2..=400).contains(&self.horizon_knots) {
-            return Err((
+            return Err(ConfigError::new(
                 "planner.horizon_knots",
                 format!("must be within 2..400, got {}", self.horizon_knots),
             ));
@@ -198,7 +202,10 @@ impl PlannerConfig {
             ("planner.aeps.speed_steps", a.speed_steps),
         ] {
             if !(1..=20).contains(&n) {
-                return Err((f, format!("must be within 1..20, got {n}")));
+                return Err(ConfigError::new(
+                    f,
+                    format!("must be within 1..20, got {n}"),
+                ));
             }
         }
         Ok(())
@@ -355,7 +362,7 @@ fn closest_approaches<'a>(
 
 /// A smoother over the planner's horizon (its knots after the fixed start, at its
 /// knot spacing) with the interior-point settings of `settings`.
-fn smoother_for(cfg: &PlannerConfig, settings: &SmootherConfig) -> Result<Smoother, SmootherError> {
+fn smoother_for(cfg: &PlannerConfig, settings: &SmootherConfig) -> Result<Smoother, Error> {
     Smoother::new(&SmootherConfig {
         knots: (cfg.horizon_knots as usize).saturating_sub(1).max(1),
         dt_s: cfg.knot_dt_s,
@@ -378,9 +385,9 @@ pub fn avoidance_problem(
     t0: f64,
     hull: f64,
     max_speed_mps: f64,
-) -> Result<SmootherProblem, SmootherError> {
+) -> Result<SmootherProblem, Error> {
     let Some(first) = knots.first() else {
-        return Err(SmootherError::LengthMismatch {
+        return Err(Error::LengthMismatch {
             what: "avoidance knots",
             expected: cfg.knots + 1,
             got: 0,
@@ -520,8 +527,7 @@ pub struct Planner {
     case: Case,
     route: PatrolRoute,
     model: AnyPowerModel,
-    p_max_w: f64,
-    cap_max_w: f64,
+    budget: PowerBudget,
     a_normal: f64,
     a_bus: f64,
     altitude_m: f64,
@@ -529,7 +535,7 @@ pub struct Planner {
     times: Vec<f64>,
     offset: f64,
     side: Vec3,
-    smoother: Option<Smoother>,
+    smoother: Smoother,
 }
 
 /// A reference state along the plan: arc length, lateral offset and their rates.
@@ -566,34 +572,38 @@ impl Lateral {
 }
 
 impl Planner {
-    /// A planner for one case along a route.
-    #[must_use]
+    /// A planner for one case along a route, on a bus of `budget`.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::Config`] if the smoother cannot be built for the planner's horizon.
     pub fn new(
         cfg: PlannerConfig,
         case: Case,
         route: PatrolRoute,
         model: AnyPowerModel,
-        p_max_w: f64,
-        cap_max_w: f64,
+        budget: &PowerBudget,
         altitude_m: f64,
-    ) -> Self {
+    ) -> Result<Self, Error> {
         let pm = PowerMotion::new(&model);
         let s = FlightState::level(cfg.cruise_speed_mps);
         let lateral = Vec3::Y;
-        let a_normal = pm.max_acceleration(p_max_w, &s, lateral).unwrap_or(0.0)
+        let a_normal = pm
+            .max_acceleration(budget.p_max_w, &s, lateral)
+            .unwrap_or(0.0)
             * (1.0 - cfg.normal.accel_margin);
         let a_bus = pm
-            .max_acceleration(p_max_w + cap_max_w, &s, lateral)
+            .max_acceleration(budget.bus_peak_w, &s, lateral)
             .unwrap_or(0.0)
             * (1.0 - cfg.aeps.accel_margin);
         let n = cfg.horizon_knots as usize;
-        Planner {
+        let smoother = smoother_for(&cfg, &SmootherConfig::default())?;
+        Ok(Planner {
             cfg,
             case,
             route,
             model,
-            p_max_w,
-            cap_max_w,
+            budget: *budget,
             a_normal,
             a_bus,
             altitude_m,
@@ -601,18 +611,15 @@ impl Planner {
             times: vec![0.0; n],
             offset: 0.0,
             side: Vec3::Y,
-            smoother: smoother_for(&cfg, &SmootherConfig::default()).ok(),
-        }
+            smoother,
+        })
     }
 
     /// Use the smoother's interior-point settings of `settings` (its horizon and knot
     /// spacing stay the planner's). For studies of the smoother's effect and for
     /// tests that need it to fail (e.g. `max_iter = 1`).
-    pub fn set_smoother_settings(
-        &mut self,
-        settings: &SmootherConfig,
-    ) -> Result<(), SmootherError> {
-        self.smoother = Some(smoother_for(&self.cfg, settings)?);
+    pub fn set_smoother_settings(&mut self, settings: &SmootherConfig) -> Result<(), Error> {
+        self.smoother = smoother_for(&self.cfg, settings)?;
         Ok(())
     }
 
@@ -629,9 +636,7 @@ impl Planner {
         t0: f64,
         hull: f64,
     ) -> (Vec<Knot>, Option<SmootherStatus>, bool) {
-        let Some(smoother) = self.smoother.as_mut() else {
-            return (knots, None, false);
-        };
+        let smoother = &mut self.smoother;
         let n = knots.len();
         if n < 3 || smoother.config().knots + 1 != n {
             return (knots, None, false);
@@ -1020,16 +1025,16 @@ impl Planner {
             estimates: &self.est,
         };
         let z = 2.0;
-        if view.peak_w(z) > self.p_max_w + self.cap_max_w {
+        if view.peak_w(z) > self.budget.bus_peak_w {
             return false;
         }
         let deficit =
-            view.deficit_energy_j(self.p_max_w, z) / inp.bus.capacitor_efficiency.max(1e-6);
+            view.deficit_energy_j(self.budget.p_max_w, z) / inp.bus.capacitor_efficiency.max(1e-6);
         if deficit <= 0.0 {
             return true;
         }
         let lead = view
-            .first_deficit_time_s(self.p_max_w, z)
+            .first_deficit_time_s(self.budget.p_max_w, z)
             .map_or(0.0, |t| (t - inp.t_s).max(0.0));
         strategy.projected_capacitor_energy_j(&inp.bus, &view, lead) >= deficit
     }

@@ -11,28 +11,11 @@
 //!   `(seed, stream, a, b)`, for per-sample noise such as lidar range noise keyed by
 //!   `(scan index, ray index)`.
 //!
-//! The stream ids in [`stream`] keep the different uses of one master seed apart.
+//! A [`Stream`] keeps the different uses of one seed apart ([`crate::seeds`]).
 
+use super::Stream;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-
-/// Stream ids: one per use of the seed, so no two uses share random numbers.
-pub mod stream {
-    /// Patrol route turns.
-    pub const ROUTE: u64 = 0x524f_5554;
-    /// Building lots (entity index = block-major lot index).
-    pub const BUILDINGS: u64 = 0x4255_494c;
-    /// Vehicles (entity index = vehicle index).
-    pub const VEHICLES: u64 = 0x5645_4849;
-    /// Falling objects (entity index = object index).
-    pub const FALLING_OBJECTS: u64 = 0x4641_4c4c;
-    /// Other UAVs (entity index = UAV index).
-    pub const OTHER_UAVS: u64 = 0x5541_5653;
-    /// Lidar range noise (keyed by scan index and ray index).
-    pub const LIDAR_RANGE: u64 = 0x4c49_4441;
-    /// Lidar start azimuth of each revolution (keyed by scan index).
-    pub const LIDAR_AZIMUTH: u64 = 0x4c41_5a49;
-}
 
 /// The SplitMix64 finalizer (Steele, Lea & Flood 2014): a bijective 64-bit mixer with
 /// good avalanche, used as the hash behind every counter-based draw.
@@ -66,8 +49,8 @@ pub fn unit_interval(h: u64) -> f64 {
 /// A uniform draw in `[0, 1)` keyed by `(seed, stream, a, b)`.
 #[inline]
 #[must_use]
-pub fn uniform(seed: u64, stream: u64, a: u64, b: u64) -> f64 {
-    unit_interval(hash4(seed, stream, a, b))
+pub fn uniform(seed: u64, stream: Stream, a: u64, b: u64) -> f64 {
+    unit_interval(hash4(seed, stream.id(), a, b))
 }
 
 /// The hash of the first three parts of a key: `hash4(seed, stream, a, b)` equals
@@ -75,9 +58,9 @@ pub fn uniform(seed: u64, stream: u64, a: u64, b: u64) -> f64 {
 /// scan) mixes only once per item.
 #[inline]
 #[must_use]
-pub const fn hash_prefix(seed: u64, stream: u64, a: u64) -> u64 {
+pub const fn hash_prefix(seed: u64, stream: Stream, a: u64) -> u64 {
     let h = splitmix64(seed);
-    let h = splitmix64(h ^ stream);
+    let h = splitmix64(h ^ stream.id());
     splitmix64(h ^ a)
 }
 
@@ -92,8 +75,8 @@ pub const fn hash_suffix(prefix: u64, b: u64) -> u64 {
 /// gives the same value.
 #[inline]
 #[must_use]
-pub fn gaussian(seed: u64, stream: u64, a: u64, b: u64) -> f64 {
-    gaussian_from_hash(hash4(seed, stream, a, b))
+pub fn gaussian(seed: u64, stream: Stream, a: u64, b: u64) -> f64 {
+    gaussian_from_hash(hash4(seed, stream.id(), a, b))
 }
 
 /// A standard normal value from a 64-bit hash: the inverse normal CDF (Acklam's
@@ -154,9 +137,9 @@ pub fn gaussian_from_hash(h: u64) -> f64 {
 ///
 /// The 256-bit ChaCha key is four successive SplitMix64 outputs of the hashed key.
 #[must_use]
-pub fn entity_rng(seed: u64, stream: u64, index: u64) -> ChaCha8Rng {
+pub fn entity_rng(seed: u64, stream: Stream, index: u64) -> ChaCha8Rng {
     let mut key = [0u8; 32];
-    let mut h = hash4(seed, stream, index, 0);
+    let mut h = hash4(seed, stream.id(), index, 0);
     for chunk in key.chunks_exact_mut(8) {
         h = splitmix64(h);
         chunk.copy_from_slice(&h.to_le_bytes());
@@ -189,7 +172,7 @@ mod tests {
         let n = 200_000u64;
         let (mut s1, mut s2) = (0.0, 0.0);
         for i in 0..n {
-            let g = gaussian(7, stream::LIDAR_RANGE, i / 1000, i % 1000);
+            let g = gaussian(7, Stream::LidarRange, i / 1000, i % 1000);
             s1 += g;
             s2 += g * g;
         }
@@ -218,8 +201,8 @@ mod tests {
             );
         }
         assert_eq!(
-            hash4(1, 2, 3, 4),
-            hash_suffix(hash_prefix(1, 2, 3), 4),
+            hash4(1, Stream::World.id(), 3, 4),
+            hash_suffix(hash_prefix(1, Stream::World, 3), 4),
             "prefix + suffix is the full hash"
         );
     }
@@ -227,16 +210,16 @@ mod tests {
     #[test]
     fn uniform_in_unit_interval() {
         for i in 0..10_000 {
-            let u = uniform(3, 4, i, 0);
+            let u = uniform(3, Stream::Lidar, i, 0);
             assert!((0.0..1.0).contains(&u));
         }
     }
 
     #[test]
     fn entity_rngs_are_independent_of_each_other() {
-        let a: u64 = entity_rng(5, stream::VEHICLES, 0).random();
-        let b: u64 = entity_rng(5, stream::VEHICLES, 1).random();
-        let a2: u64 = entity_rng(5, stream::VEHICLES, 0).random();
+        let a: u64 = entity_rng(5, Stream::Vehicles, 0).random();
+        let b: u64 = entity_rng(5, Stream::Vehicles, 1).random();
+        let a2: u64 = entity_rng(5, Stream::Vehicles, 0).random();
         assert_eq!(a, a2);
         assert_ne!(a, b);
     }

@@ -12,9 +12,11 @@
 //! `(seed, scan index, ray index)` ([`crate::seeds::noise::gaussian`]), and so is each
 //! revolution's start azimuth, so both cases of a paired trial see the same noise.
 
-use crate::seeds::noise::{gaussian_from_hash, hash_prefix, hash_suffix, stream, uniform};
+use crate::Error;
+use crate::seeds::Stream;
+use crate::seeds::noise::{gaussian_from_hash, hash_prefix, hash_suffix, uniform};
+use crate::world::World;
 use crate::world::geometry::slab_inv;
-use crate::world::{World, WorldError};
 use serde::{Deserialize, Serialize};
 
 /// Lidar parameters.
@@ -67,13 +69,9 @@ impl LidarConfig {
     /// Checks every field against its physical and resource bounds.
     ///
     /// # Errors
-    /// [`WorldError::InvalidConfig`] naming the first offending field.
-    pub fn validate(&self) -> Result<(), WorldError> {
-        let bad = |field: &'static str, reason: String| WorldError::InvalidConfig {
-            section: "lidar",
-            field,
-            reason,
-        };
+    /// [`Error::Config`] naming the first offending field.
+    pub fn validate(&self) -> Result<(), Error> {
+        let bad = |field: &'static str, reason: String| Error::config("lidar", field, reason);
         if !(1..=1024).contains(&self.channels) {
             return Err(bad(
                 "channels",
@@ -205,8 +203,8 @@ impl Lidar {
     /// A lidar with the given configuration.
     ///
     /// # Errors
-    /// [`WorldError::InvalidConfig`] if the configuration does not validate.
-    pub fn new(cfg: LidarConfig) -> Result<Self, WorldError> {
+    /// [`Error::Config`] if the configuration does not validate.
+    pub fn new(cfg: LidarConfig) -> Result<Self, Error> {
         cfg.validate()?;
         let mut dirs = Vec::with_capacity(cfg.rays_per_scan());
         let mut polar = Vec::with_capacity(cfg.channels as usize);
@@ -259,7 +257,7 @@ impl Lidar {
     pub fn start_azimuth_rad(&self, scan_index: u64, seed: u64) -> f64 {
         if self.cfg.random_start_azimuth {
             core::f64::consts::TAU / f64::from(self.cfg.azimuth_steps)
-                * uniform(seed, stream::LIDAR_AZIMUTH, scan_index, 0)
+                * uniform(seed, Stream::LidarAzimuth, scan_index, 0)
         } else {
             0.0
         }
@@ -293,7 +291,7 @@ impl Lidar {
         let (sy, cy) = sensor_yaw_rad.sin_cos();
         let (ss, cs) = start.sin_cos();
         let std = self.cfg.range_noise_std_m;
-        let noise_key = hash_prefix(seed, stream::LIDAR_RANGE, scan_index);
+        let noise_key = hash_prefix(seed, Stream::LidarRange, scan_index);
         let statics = world.static_boxes();
         let dynamics = world.dynamic_boxes();
         for (i, d0) in self.dirs.iter().enumerate() {

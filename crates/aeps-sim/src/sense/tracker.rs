@@ -24,7 +24,7 @@
 //!
 //! Tracks hold only what the lidar measured: no ids, classes or states of the world.
 
-use crate::world::WorldError;
+use crate::Error;
 use serde::{Deserialize, Serialize};
 use std::collections::{HashMap, HashSet};
 use std::hash::{BuildHasherDefault, Hasher};
@@ -102,17 +102,17 @@ impl TrackerConfig {
     /// Checks every field against its bounds.
     ///
     /// # Errors
-    /// [`WorldError::InvalidConfig`] naming the first offending field.
-    pub fn validate(&self) -> Result<(), WorldError> {
+    /// [`Error::Config`] naming the first offending field.
+    pub fn validate(&self) -> Result<(), Error> {
         let range = |field: &'static str, v: f64, lo: f64, hi: f64| {
             if v >= lo && v <= hi {
                 Ok(())
             } else {
-                Err(WorldError::InvalidConfig {
-                    section: "tracker",
+                Err(Error::config(
+                    "tracker",
                     field,
-                    reason: format!("must be in [{lo}, {hi}], got {v}"),
-                })
+                    format!("must be in [{lo}, {hi}], got {v}"),
+                ))
             }
         };
         range("ground_height_m", self.ground_height_m, -100.0, 100.0)?;
@@ -467,8 +467,8 @@ impl Tracker {
     /// A tracker with the given configuration.
     ///
     /// # Errors
-    /// [`WorldError::InvalidConfig`] if the configuration does not validate.
-    pub fn new(cfg: TrackerConfig) -> Result<Self, WorldError> {
+    /// [`Error::Config`] if the configuration does not validate.
+    pub fn new(cfg: TrackerConfig) -> Result<Self, Error> {
         cfg.validate()?;
         Ok(Self {
             cfg,
@@ -522,9 +522,9 @@ impl Tracker {
     /// are ignored, and at most [`MAX_POINTS_PER_UPDATE`] points are used.
     ///
     /// # Errors
-    /// [`WorldError::InvalidArgument`] if `t_s` is not finite or earlier than the
+    /// [`Error::InvalidArgument`] if `t_s` is not finite or earlier than the
     /// previous update.
-    pub fn update(&mut self, t_s: f64, points_world: &[[f64; 3]]) -> Result<(), WorldError> {
+    pub fn update(&mut self, t_s: f64, points_world: &[[f64; 3]]) -> Result<(), Error> {
         self.update_impl(t_s, None, points_world)
     }
 
@@ -543,9 +543,9 @@ impl Tracker {
         t_s: f64,
         sensor_position: [f64; 3],
         points_world: &[[f64; 3]],
-    ) -> Result<(), WorldError> {
+    ) -> Result<(), Error> {
         if !sensor_position.iter().all(|c| c.is_finite()) {
-            return Err(WorldError::InvalidArgument(format!(
+            return Err(Error::InvalidArgument(format!(
                 "tracker sensor position must be finite, got {sensor_position:?}"
             )));
         }
@@ -557,9 +557,9 @@ impl Tracker {
         t_s: f64,
         sensor: Option<[f64; 3]>,
         points_world: &[[f64; 3]],
-    ) -> Result<(), WorldError> {
+    ) -> Result<(), Error> {
         if !t_s.is_finite() || self.last_t_s.is_some_and(|t0| t_s < t0) {
-            return Err(WorldError::InvalidArgument(format!(
+            return Err(Error::InvalidArgument(format!(
                 "tracker update time must be finite and not decrease, got {t_s} after {:?}",
                 self.last_t_s
             )));

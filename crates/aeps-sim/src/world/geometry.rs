@@ -357,7 +357,7 @@ mod tests {
         }
         let scene = StaticScene::new(boxes.clone(), 7.0);
         for k in 0..2000u64 {
-            let u = |a| crate::seeds::noise::uniform(1, 2, k, a);
+            let u = |a| crate::seeds::noise::uniform(1, crate::seeds::Stream::World, k, a);
             let o = [u(0) * 120.0 - 10.0, u(1) * 120.0 - 10.0, u(2) * 20.0];
             let mut d = [u(3) - 0.5, u(4) - 0.5, (u(5) - 0.5) * 0.5];
             let n = dot(d, d).sqrt();

@@ -15,7 +15,9 @@
 pub(crate) mod geometry;
 pub mod route;
 
-use crate::seeds::noise::{entity_rng, stream};
+use crate::Error;
+use crate::seeds::Stream;
+use crate::seeds::noise::entity_rng;
 use crate::world::geometry::{OrientedBox, StaticBox, StaticScene, dot, sub};
 use crate::world::route::{PatrolRoute, StreetGrid};
 use rand::Rng;
@@ -40,33 +42,6 @@ pub const MOVER_MARGIN_M: f64 = 20.0;
 pub const PARKING_SPREAD_M: f64 = 40.0;
 /// Cell size of the static ray-casting grid (m).
 const STATIC_GRID_CELL_M: f64 = 8.0;
-
-/// Errors of world, lidar and tracker construction and use.
-#[derive(Clone, Debug, PartialEq, thiserror::Error)]
-pub enum WorldError {
-    /// A configuration field is out of its bounds.
-    #[error("{section}.{field} {reason}")]
-    InvalidConfig {
-        /// The configuration block (`world`, `lidar`, `tracker`).
-        section: &'static str,
-        /// The field name, as written in the scenario file.
-        field: &'static str,
-        /// What is wrong, with the offending value.
-        reason: String,
-    },
-    /// A patrol route cannot be built or used.
-    #[error("patrol route: {0}")]
-    InvalidRoute(String),
-    /// A call argument is unusable (non-finite, non-positive, ...).
-    #[error("invalid argument: {0}")]
-    InvalidArgument(String),
-    /// A [`UavHandle`] that this world did not issue.
-    #[error("unknown UAV handle {0}")]
-    UnknownUav(usize),
-    /// An obstacle id that this world does not hold, or of the wrong class.
-    #[error("unknown obstacle id {0} (or not a falling object)")]
-    UnknownObstacle(u32),
-}
 
 /// Parameters of a generated world.
 ///
@@ -190,15 +165,15 @@ impl Default for WorldConfig {
     }
 }
 
-fn check(field: &'static str, v: f64, lo: f64, hi: f64, unit: &str) -> Result<(), WorldError> {
+fn check(field: &'static str, v: f64, lo: f64, hi: f64, unit: &str) -> Result<(), Error> {
     if v >= lo && v <= hi {
         Ok(())
     } else {
-        Err(WorldError::InvalidConfig {
-            section: "world",
+        Err(Error::config(
+            "world",
             field,
-            reason: format!("must be in [{lo}, {hi}] {unit}, got {v}"),
-        })
+            format!("must be in [{lo}, {hi}] {unit}, got {v}"),
+        ))
     }
 }
 
@@ -210,15 +185,15 @@ fn check_min_max(
     lo: f64,
     hi: f64,
     unit: &str,
-) -> Result<(), WorldError> {
+) -> Result<(), Error> {
     check(min_field, min, lo, hi, unit)?;
     check(max_field, max, lo, hi, unit)?;
     if max < min {
-        return Err(WorldError::InvalidConfig {
-            section: "world",
-            field: max_field,
-            reason: format!("must be >= {min_field} = {min}, got {max}"),
-        });
+        return Err(Error::config(
+            "world",
+            max_field,
+            format!("must be >= {min_field} = {min}, got {max}"),
+        ));
     }
     Ok(())
 }
@@ -250,21 +225,21 @@ impl WorldConfig {
     /// is allocated.
     ///
     /// # Errors
-    /// [`WorldError::InvalidConfig`] naming the first offending field.
-    pub fn validate(&self) -> Result<(), WorldError> {
+    /// [`Error::Config`] naming the first offending field.
+    pub fn validate(&self) -> Result<(), Error> {
         check("size_m", self.size_m, 20.0, 5000.0, "m")?;
         check("block_m", self.block_m, 5.0, 1000.0, "m")?;
         check("street_width_m", self.street_width_m, 3.0, 200.0, "m")?;
         if self.size_m < self.block_m + 2.0 * self.street_width_m {
-            return Err(WorldError::InvalidConfig {
-                section: "world",
-                field: "size_m",
-                reason: format!(
+            return Err(Error::config(
+                "world",
+                "size_m",
+                format!(
                     "must hold at least one block and its streets, {} m, got {}",
                     self.block_m + 2.0 * self.street_width_m,
                     self.size_m
                 ),
-            });
+            ));
         }
         check("setback_m", self.setback_m, 0.0, 100.0, "m")?;
         check_min_max(
@@ -287,14 +262,14 @@ impl WorldConfig {
         if cols > 0 {
             let lot = self.block_m / f64::from(cols.max(rows));
             if lot - 2.0 * self.setback_m < 1.0 {
-                return Err(WorldError::InvalidConfig {
-                    section: "world",
-                    field: "buildings_per_block",
-                    reason: format!(
+                return Err(Error::config(
+                    "world",
+                    "buildings_per_block",
+                    format!(
                         "leaves lots of {lot:.2} m, too small for a building with setback_m = {}, got {}",
                         self.setback_m, self.buildings_per_block
                     ),
-                });
+                ));
             }
         }
         for (field, count) in [
@@ -313,14 +288,14 @@ impl WorldConfig {
             + f64::from(self.falling_object_count)
             + f64::from(self.uav_count);
         if total > MAX_OBSTACLES as f64 {
-            return Err(WorldError::InvalidConfig {
-                section: "world",
-                field: "buildings_per_block",
-                reason: format!(
+            return Err(Error::config(
+                "world",
+                "buildings_per_block",
+                format!(
                     "gives {total} obstacles ({blocks}^2 blocks x {} buildings + movers), more than {MAX_OBSTACLES}",
                     self.buildings_per_block
                 ),
-            });
+            ));
         }
         check_min_max(
             "vehicle_speed_min_mps",
@@ -694,11 +669,11 @@ fn f3(v: Vector) -> [f64; 3] {
     [f64::from(v.x), f64::from(v.y), f64::from(v.z)]
 }
 
-fn finite3(what: &str, p: [f64; 3]) -> Result<(), WorldError> {
+fn finite3(what: &str, p: [f64; 3]) -> Result<(), Error> {
     if p.iter().all(|c| c.is_finite()) {
         Ok(())
     } else {
-        Err(WorldError::InvalidArgument(format!(
+        Err(Error::InvalidArgument(format!(
             "{what} must be finite, got {p:?}"
         )))
     }
@@ -872,9 +847,9 @@ impl World {
     /// other UAVs, each in index order.
     ///
     /// # Errors
-    /// [`WorldError::InvalidConfig`] if `cfg` does not validate,
-    /// [`WorldError::InvalidRoute`] if the route is degenerate.
-    pub fn generate(cfg: &WorldConfig, route: &PatrolRoute, seed: u64) -> Result<Self, WorldError> {
+    /// [`Error::Config`] if `cfg` does not validate,
+    /// [`Error::InvalidRoute`] if the route is degenerate.
+    pub fn generate(cfg: &WorldConfig, route: &PatrolRoute, seed: u64) -> Result<Self, Error> {
         cfg.validate()?;
         // The route has a public field: check it again.
         let route = PatrolRoute::new(route.waypoints.clone())?;
@@ -955,7 +930,7 @@ impl World {
                 for lot in 0..cfg.buildings_per_block {
                     let index = ((bi * g.blocks + bj) as u64) * u64::from(cfg.buildings_per_block)
                         + u64::from(lot);
-                    let mut rng = entity_rng(seed, stream::BUILDINGS, index);
+                    let mut rng = entity_rng(seed, Stream::Buildings, index);
                     let (c, r) = (lot % cols, lot / cols);
                     let sx = avail_x * draw(&mut rng, 0.6, 1.0);
                     let sy = avail_y * draw(&mut rng, 0.6, 1.0);
@@ -994,13 +969,13 @@ impl World {
         let (count, stream_id, size, speeds) = match class {
             ObstacleClass::Vehicle => (
                 cfg.vehicle_count,
-                stream::VEHICLES,
+                Stream::Vehicles,
                 cfg.vehicle_size_m,
                 (cfg.vehicle_speed_min_mps, cfg.vehicle_speed_max_mps),
             ),
             _ => (
                 cfg.uav_count,
-                stream::OTHER_UAVS,
+                Stream::OtherUavs,
                 cfg.uav_size_m,
                 (cfg.uav_speed_min_mps, cfg.uav_speed_max_mps),
             ),
@@ -1099,7 +1074,7 @@ impl World {
     fn generate_falling_objects(&mut self, route: &PatrolRoute, schedule: &Schedule, seed: u64) {
         let cfg = self.cfg.clone();
         for i in 0..cfg.falling_object_count {
-            let mut rng = entity_rng(seed, stream::FALLING_OBJECTS, u64::from(i));
+            let mut rng = entity_rng(seed, Stream::FallingObjects, u64::from(i));
             let s = draw(&mut rng, schedule.s_lo, schedule.s_hi);
             let lateral = draw(
                 &mut rng,
@@ -1255,7 +1230,7 @@ impl World {
     /// For tests and scripted scenes. Returns the new obstacle's id.
     ///
     /// # Errors
-    /// [`WorldError::InvalidArgument`] for non-finite input, half extents outside
+    /// [`Error::InvalidArgument`] for non-finite input, half extents outside
     /// `(0, 1000]` m, or a world already holding [`MAX_OBSTACLES`] obstacles.
     pub fn insert_box(
         &mut self,
@@ -1263,16 +1238,16 @@ impl World {
         center: [f64; 3],
         half_extents: [f64; 3],
         velocity: [f64; 3],
-    ) -> Result<u32, WorldError> {
+    ) -> Result<u32, Error> {
         finite3("center", center)?;
         finite3("velocity", velocity)?;
         if !half_extents.iter().all(|h| *h > 0.0 && *h <= 1000.0) {
-            return Err(WorldError::InvalidArgument(format!(
+            return Err(Error::InvalidArgument(format!(
                 "half_extents must be in (0, 1000] m, got {half_extents:?}"
             )));
         }
         if self.obstacles.len() >= MAX_OBSTACLES {
-            return Err(WorldError::InvalidArgument(format!(
+            return Err(Error::InvalidArgument(format!(
                 "the world already holds {MAX_OBSTACLES} obstacles"
             )));
         }
@@ -1344,21 +1319,21 @@ impl World {
     /// caller drives attitude with [`World::set_uav_rotation`]) and collision events on.
     ///
     /// # Errors
-    /// [`WorldError::InvalidArgument`] for a mass outside `(0, 10000]` kg, half extents
+    /// [`Error::InvalidArgument`] for a mass outside `(0, 10000]` kg, half extents
     /// outside `(0, 10]` m or a non-finite position.
     pub fn insert_uav(
         &mut self,
         mass_kg: f64,
         half_extents_m: [f64; 3],
         position: [f64; 3],
-    ) -> Result<UavHandle, WorldError> {
+    ) -> Result<UavHandle, Error> {
         if !(mass_kg > 0.0 && mass_kg <= 1e4) {
-            return Err(WorldError::InvalidArgument(format!(
+            return Err(Error::InvalidArgument(format!(
                 "UAV mass_kg must be in (0, 10000] kg, got {mass_kg}"
             )));
         }
         if !half_extents_m.iter().all(|h| *h > 0.0 && *h <= 10.0) {
-            return Err(WorldError::InvalidArgument(format!(
+            return Err(Error::InvalidArgument(format!(
                 "UAV half_extents_m must be in (0, 10] m, got {half_extents_m:?}"
             )));
         }
@@ -1382,32 +1357,29 @@ impl World {
         Ok(UavHandle(index))
     }
 
-    fn uav(&self, h: UavHandle) -> Result<&UavBody, WorldError> {
-        self.uavs.get(h.0).ok_or(WorldError::UnknownUav(h.0))
+    fn uav(&self, h: UavHandle) -> Result<&UavBody, Error> {
+        self.uavs.get(h.0).ok_or(Error::UnknownUav(h.0))
     }
 
-    fn uav_body_mut(&mut self, h: UavHandle) -> Result<&mut RigidBody, WorldError> {
+    fn uav_body_mut(&mut self, h: UavHandle) -> Result<&mut RigidBody, Error> {
         let body = self.uav(h)?.body;
         self.physics
             .bodies
             .get_mut(body)
-            .ok_or(WorldError::UnknownUav(h.0))
+            .ok_or(Error::UnknownUav(h.0))
     }
 
-    fn uav_body(&self, h: UavHandle) -> Result<&RigidBody, WorldError> {
+    fn uav_body(&self, h: UavHandle) -> Result<&RigidBody, Error> {
         let body = self.uav(h)?.body;
-        self.physics
-            .bodies
-            .get(body)
-            .ok_or(WorldError::UnknownUav(h.0))
+        self.physics.bodies.get(body).ok_or(Error::UnknownUav(h.0))
     }
 
     /// Sets the external force on a UAV (N, world frame), held for every following
     /// step until set again (gravity is added by the world).
     ///
     /// # Errors
-    /// [`WorldError::UnknownUav`], or [`WorldError::InvalidArgument`] if not finite.
-    pub fn set_uav_force(&mut self, h: UavHandle, force_n: [f64; 3]) -> Result<(), WorldError> {
+    /// [`Error::UnknownUav`], or [`Error::InvalidArgument`] if not finite.
+    pub fn set_uav_force(&mut self, h: UavHandle, force_n: [f64; 3]) -> Result<(), Error> {
         finite3("UAV force", force_n)?;
         let rb = self.uav_body_mut(h)?;
         rb.reset_forces(true);
@@ -1419,12 +1391,12 @@ impl World {
     /// its angular velocity.
     ///
     /// # Errors
-    /// [`WorldError::UnknownUav`], or [`WorldError::InvalidArgument`] if not finite or
+    /// [`Error::UnknownUav`], or [`Error::InvalidArgument`] if not finite or
     /// of zero norm.
-    pub fn set_uav_rotation(&mut self, h: UavHandle, q_xyzw: [f64; 4]) -> Result<(), WorldError> {
+    pub fn set_uav_rotation(&mut self, h: UavHandle, q_xyzw: [f64; 4]) -> Result<(), Error> {
         let n = q_xyzw.iter().map(|c| c * c).sum::<f64>().sqrt();
         if !(n.is_finite() && n > 1e-9) {
-            return Err(WorldError::InvalidArgument(format!(
+            return Err(Error::InvalidArgument(format!(
                 "UAV rotation must be a finite non-zero quaternion, got {q_xyzw:?}"
             )));
         }
@@ -1443,8 +1415,8 @@ impl World {
     /// Teleports a UAV (m). For initial placement and kinematic tests.
     ///
     /// # Errors
-    /// [`WorldError::UnknownUav`], or [`WorldError::InvalidArgument`] if not finite.
-    pub fn set_uav_position(&mut self, h: UavHandle, position: [f64; 3]) -> Result<(), WorldError> {
+    /// [`Error::UnknownUav`], or [`Error::InvalidArgument`] if not finite.
+    pub fn set_uav_position(&mut self, h: UavHandle, position: [f64; 3]) -> Result<(), Error> {
         finite3("UAV position", position)?;
         self.uav_body_mut(h)?.set_translation(v3(position), true);
         Ok(())
@@ -1453,8 +1425,8 @@ impl World {
     /// Sets a UAV's linear velocity (m/s).
     ///
     /// # Errors
-    /// [`WorldError::UnknownUav`], or [`WorldError::InvalidArgument`] if not finite.
-    pub fn set_uav_velocity(&mut self, h: UavHandle, velocity: [f64; 3]) -> Result<(), WorldError> {
+    /// [`Error::UnknownUav`], or [`Error::InvalidArgument`] if not finite.
+    pub fn set_uav_velocity(&mut self, h: UavHandle, velocity: [f64; 3]) -> Result<(), Error> {
         finite3("UAV velocity", velocity)?;
         self.uav_body_mut(h)?.set_linvel(v3(velocity), true);
         Ok(())
@@ -1463,24 +1435,24 @@ impl World {
     /// A UAV's position (m).
     ///
     /// # Errors
-    /// [`WorldError::UnknownUav`].
-    pub fn uav_position(&self, h: UavHandle) -> Result<[f64; 3], WorldError> {
+    /// [`Error::UnknownUav`].
+    pub fn uav_position(&self, h: UavHandle) -> Result<[f64; 3], Error> {
         Ok(f3(self.uav_body(h)?.translation()))
     }
 
     /// A UAV's linear velocity (m/s).
     ///
     /// # Errors
-    /// [`WorldError::UnknownUav`].
-    pub fn uav_velocity(&self, h: UavHandle) -> Result<[f64; 3], WorldError> {
+    /// [`Error::UnknownUav`].
+    pub fn uav_velocity(&self, h: UavHandle) -> Result<[f64; 3], Error> {
         Ok(f3(self.uav_body(h)?.linvel()))
     }
 
     /// A UAV's attitude, unit quaternion `[x, y, z, w]`.
     ///
     /// # Errors
-    /// [`WorldError::UnknownUav`].
-    pub fn uav_rotation(&self, h: UavHandle) -> Result<[f64; 4], WorldError> {
+    /// [`Error::UnknownUav`].
+    pub fn uav_rotation(&self, h: UavHandle) -> Result<[f64; 4], Error> {
         let q = self.uav_body(h)?.rotation();
         Ok([
             f64::from(q.x),
@@ -1494,8 +1466,8 @@ impl World {
     /// last step.
     ///
     /// # Errors
-    /// [`WorldError::UnknownUav`].
-    pub fn uav_in_contact(&self, h: UavHandle) -> Result<bool, WorldError> {
+    /// [`Error::UnknownUav`].
+    pub fn uav_in_contact(&self, h: UavHandle) -> Result<bool, Error> {
         let collider = self.uav(h)?.collider;
         Ok(self
             .physics
@@ -1510,10 +1482,10 @@ impl World {
     /// Events of the step are in [`World::events`].
     ///
     /// # Errors
-    /// [`WorldError::InvalidArgument`] if `t_s` is not finite or `dt_s` not in `(0, 1]` s.
-    pub fn step(&mut self, t_s: f64, dt_s: f64) -> Result<(), WorldError> {
+    /// [`Error::InvalidArgument`] if `t_s` is not finite or `dt_s` not in `(0, 1]` s.
+    pub fn step(&mut self, t_s: f64, dt_s: f64) -> Result<(), Error> {
         if !(t_s.is_finite() && dt_s > 0.0 && dt_s <= 1.0) {
-            return Err(WorldError::InvalidArgument(format!(
+            return Err(Error::InvalidArgument(format!(
                 "step needs a finite t_s and dt_s in (0, 1] s, got t_s = {t_s}, dt_s = {dt_s}"
             )));
         }
@@ -1617,37 +1589,37 @@ impl World {
     /// scripted scenes). Releasing an object already released does nothing.
     ///
     /// # Errors
-    /// [`WorldError::UnknownObstacle`] if `id` is not a falling object.
-    pub fn release_falling_object(&mut self, id: u32) -> Result<(), WorldError> {
+    /// [`Error::UnknownObstacle`] if `id` is not a falling object.
+    pub fn release_falling_object(&mut self, id: u32) -> Result<(), Error> {
         match self.obstacles.get(id as usize).map(|o| o.motion) {
             Some(Motion::Falling(_)) => {
                 let t = self.time_s;
                 self.release_index(id as usize, t);
                 Ok(())
             }
-            _ => Err(WorldError::UnknownObstacle(id)),
+            _ => Err(Error::UnknownObstacle(id)),
         }
     }
 
     /// When a falling object was released (`None` while parked).
     ///
     /// # Errors
-    /// [`WorldError::UnknownObstacle`] if `id` is not a falling object.
-    pub fn falling_object_released_at(&self, id: u32) -> Result<Option<f64>, WorldError> {
+    /// [`Error::UnknownObstacle`] if `id` is not a falling object.
+    pub fn falling_object_released_at(&self, id: u32) -> Result<Option<f64>, Error> {
         match self.obstacles.get(id as usize).map(|o| o.motion) {
             Some(Motion::Falling(f)) => Ok(f.released_at_s),
-            _ => Err(WorldError::UnknownObstacle(id)),
+            _ => Err(Error::UnknownObstacle(id)),
         }
     }
 
     /// The release rule of a falling object: `(release point, release distance)` (m).
     ///
     /// # Errors
-    /// [`WorldError::UnknownObstacle`] if `id` is not a falling object.
-    pub fn falling_object_release_rule(&self, id: u32) -> Result<([f64; 3], f64), WorldError> {
+    /// [`Error::UnknownObstacle`] if `id` is not a falling object.
+    pub fn falling_object_release_rule(&self, id: u32) -> Result<([f64; 3], f64), Error> {
         match self.obstacles.get(id as usize).map(|o| o.motion) {
             Some(Motion::Falling(f)) => Ok((f.release_point, f.release_distance_m)),
-            _ => Err(WorldError::UnknownObstacle(id)),
+            _ => Err(Error::UnknownObstacle(id)),
         }
     }
 
@@ -1723,21 +1695,21 @@ impl World {
     /// (parry distance queries, after an AABB lower-bound cut), and to other UAVs.
     ///
     /// # Errors
-    /// [`WorldError::UnknownUav`].
-    pub fn clearance(&self, h: UavHandle) -> Result<Clearance, WorldError> {
+    /// [`Error::UnknownUav`].
+    pub fn clearance(&self, h: UavHandle) -> Result<Clearance, Error> {
         let uav = *self.uav(h)?;
         let co = self
             .physics
             .colliders
             .get(uav.collider)
-            .ok_or(WorldError::UnknownUav(h.0))?;
+            .ok_or(Error::UnknownUav(h.0))?;
         // The body's pose, not the collider's: a teleported UAV's collider only follows
         // at the next step.
         let pose = *self
             .physics
             .bodies
             .get(uav.body)
-            .ok_or(WorldError::UnknownUav(h.0))?
+            .ok_or(Error::UnknownUav(h.0))?
             .position();
         let shape = co.shape();
         let aabb = shape.compute_aabb(&pose);

@@ -4,8 +4,10 @@
 //! (ENU, metres). A [`PatrolRoute`] is a polyline at patrol altitude along street
 //! centerlines that starts at a corner intersection and turns at intersections.
 
-use crate::seeds::noise::{entity_rng, stream};
-use crate::world::{WorldConfig, WorldError};
+use crate::Error;
+use crate::seeds::Stream;
+use crate::seeds::noise::entity_rng;
+use crate::world::WorldConfig;
 use rand::Rng;
 
 /// Longest patrol route [`PatrolRoute::along_streets`] will build (m).
@@ -38,8 +40,8 @@ impl StreetGrid {
     /// The grid of a configuration: as many whole blocks as fit in `size_m`.
     ///
     /// # Errors
-    /// [`WorldError::InvalidConfig`] if the configuration does not validate.
-    pub fn new(cfg: &WorldConfig) -> Result<Self, WorldError> {
+    /// [`Error::Config`] if the configuration does not validate.
+    pub fn new(cfg: &WorldConfig) -> Result<Self, Error> {
         cfg.validate()?;
         Ok(Self::from_validated(cfg))
     }
@@ -98,24 +100,22 @@ impl PatrolRoute {
     /// A route through the given waypoints.
     ///
     /// # Errors
-    /// [`WorldError::InvalidRoute`] if there are fewer than two waypoints, more than
+    /// [`Error::InvalidRoute`] if there are fewer than two waypoints, more than
     /// [`MAX_WAYPOINTS`], a non-finite coordinate, or zero total length.
-    pub fn new(waypoints: Vec<[f64; 3]>) -> Result<Self, WorldError> {
+    pub fn new(waypoints: Vec<[f64; 3]>) -> Result<Self, Error> {
         if waypoints.len() < 2 || waypoints.len() > MAX_WAYPOINTS {
-            return Err(WorldError::InvalidRoute(format!(
+            return Err(Error::InvalidRoute(format!(
                 "a route needs 2 to {MAX_WAYPOINTS} waypoints, got {}",
                 waypoints.len()
             )));
         }
         if let Some(p) = waypoints.iter().find(|p| p.iter().any(|c| !c.is_finite())) {
-            return Err(WorldError::InvalidRoute(format!(
-                "waypoint {p:?} is not finite"
-            )));
+            return Err(Error::InvalidRoute(format!("waypoint {p:?} is not finite")));
         }
         let route = Self { waypoints };
         let length = route.length_m();
         if !(length > 0.0 && length.is_finite()) {
-            return Err(WorldError::InvalidRoute(format!(
+            return Err(Error::InvalidRoute(format!(
                 "route length must be > 0, got {length}"
             )));
         }
@@ -129,28 +129,28 @@ impl PatrolRoute {
     /// preferring streets it has not flown yet and never reversing.
     ///
     /// # Errors
-    /// [`WorldError::InvalidConfig`] if `world_cfg` does not validate;
-    /// [`WorldError::InvalidRoute`] if `length_m` is not in `(0, MAX_ROUTE_LENGTH_M]` or
+    /// [`Error::Config`] if `world_cfg` does not validate;
+    /// [`Error::InvalidRoute`] if `length_m` is not in `(0, MAX_ROUTE_LENGTH_M]` or
     /// `altitude_m` not in `(0, MAX_ALTITUDE_M]`.
     pub fn along_streets(
         world_cfg: &WorldConfig,
         length_m: f64,
         altitude_m: f64,
         seed: u64,
-    ) -> Result<Self, WorldError> {
+    ) -> Result<Self, Error> {
         world_cfg.validate()?;
         if !(length_m > 0.0 && length_m <= MAX_ROUTE_LENGTH_M) {
-            return Err(WorldError::InvalidRoute(format!(
+            return Err(Error::InvalidRoute(format!(
                 "route length_m must be in (0, {MAX_ROUTE_LENGTH_M}] m, got {length_m}"
             )));
         }
         if !(altitude_m > 0.0 && altitude_m <= MAX_ALTITUDE_M) {
-            return Err(WorldError::InvalidRoute(format!(
+            return Err(Error::InvalidRoute(format!(
                 "route altitude_m must be in (0, {MAX_ALTITUDE_M}] m, got {altitude_m}"
             )));
         }
         let grid = StreetGrid::from_validated(world_cfg);
-        let mut rng = entity_rng(seed, stream::ROUTE, 0);
+        let mut rng = entity_rng(seed, Stream::RouteTurns, 0);
         let last = grid.blocks as i64;
         // Node (i, j) is the intersection of street i along y (x = center(i)) and
         // street j along x (y = center(j)).

@@ -91,6 +91,7 @@
 
 mod structured;
 
+use crate::Error;
 use aeps_core::Vec3;
 use aeps_core::predictor::Knot;
 use clarabel::algebra::CscMatrix;
@@ -101,64 +102,6 @@ use clarabel::solver::{
 
 /// Largest horizon accepted, to keep a typo from allocating gigabytes.
 pub const MAX_KNOTS: usize = 10_000;
-
-/// Errors in the configuration or the problem data. A problem that is well formed
-/// but hard (infeasible, too slow to converge) is not an error: see
-/// [`SmootherStatus`].
-#[derive(Clone, Debug, PartialEq, thiserror::Error)]
-pub enum SmootherError {
-    /// A configuration field is out of range.
-    #[error("smoother config: {field} must be {requirement}, got {value}")]
-    InvalidConfig {
-        /// Field name.
-        field: &'static str,
-        /// What the field must satisfy.
-        requirement: &'static str,
-        /// The value given.
-        value: f64,
-    },
-    /// A problem value is NaN or infinite.
-    #[error("smoother problem: {what} is not finite (NaN or infinite)")]
-    NonFinite {
-        /// Which value, e.g. "waypoint 2 position".
-        what: String,
-    },
-    /// A problem value is out of range.
-    #[error("smoother problem: {what} must be {requirement}, got {value}")]
-    InvalidValue {
-        /// Which value.
-        what: String,
-        /// What it must satisfy.
-        requirement: &'static str,
-        /// The value given.
-        value: f64,
-    },
-    /// A constraint or target refers to a knot outside 1..=N.
-    #[error(
-        "smoother problem: {what} is at knot {knot}, but targets and constraints apply to \
-         knots 1..={last} (knot 0 is the fixed start)"
-    )]
-    KnotOutOfRange {
-        /// Which item.
-        what: String,
-        /// The knot given.
-        knot: usize,
-        /// The last knot, N.
-        last: usize,
-    },
-    /// A per-knot vector has the wrong length.
-    #[error(
-        "smoother problem: {what} has {got} entries, expected {expected} (one per knot, N + 1)"
-    )]
-    LengthMismatch {
-        /// Which vector.
-        what: &'static str,
-        /// N + 1.
-        expected: usize,
-        /// The length given.
-        got: usize,
-    },
-}
 
 /// Smoother parameters: horizon, weights and interior-point settings.
 ///
@@ -256,13 +199,13 @@ impl Default for SmootherConfig {
 
 impl SmootherConfig {
     /// Check every field; the message names the field and the value.
-    pub fn check(&self) -> Result<(), SmootherError> {
-        fn bad(field: &'static str, requirement: &'static str, value: f64) -> SmootherError {
-            SmootherError::InvalidConfig {
+    pub fn check(&self) -> Result<(), Error> {
+        fn bad(field: &'static str, requirement: &'static str, value: f64) -> Error {
+            Error::config(
+                "smoother",
                 field,
-                requirement,
-                value,
-            }
+                format!("must be {}, got {}", requirement, value),
+            )
         }
         if self.knots == 0 || self.knots > MAX_KNOTS {
             return Err(bad("knots", "in 1..=10000", self.knots as f64));
@@ -649,7 +592,7 @@ impl SmootherProblemBuilder {
     }
 
     /// Check dimensions, knot indices and values, and build the problem.
-    pub fn build(self) -> Result<SmootherProblem, SmootherError> {
+    pub fn build(self) -> Result<SmootherProblem, Error> {
         let cfg = &self.config;
         cfg.check()?;
         let n = cfg.knots;
@@ -657,7 +600,7 @@ impl SmootherProblemBuilder {
             if v.is_finite() {
                 Ok(())
             } else {
-                Err(SmootherError::NonFinite {
+                Err(Error::NonFinite {
                     what: what.to_string(),
                 })
             }
@@ -666,7 +609,7 @@ impl SmootherProblemBuilder {
             if (1..=n).contains(&knot) {
                 Ok(())
             } else {
-                Err(SmootherError::KnotOutOfRange {
+                Err(Error::KnotOutOfRange {
                     what,
                     knot,
                     last: n,
@@ -675,9 +618,9 @@ impl SmootherProblemBuilder {
         };
         let positive = |what: String, v: f64| {
             if !v.is_finite() {
-                Err(SmootherError::NonFinite { what })
+                Err(Error::NonFinite { what })
             } else if v <= 0.0 {
-                Err(SmootherError::InvalidValue {
+                Err(Error::InvalidValue {
                     what,
                     requirement: "> 0",
                     value: v,
@@ -688,7 +631,7 @@ impl SmootherProblemBuilder {
         };
         let s = &self.start;
         if !s.t_s.is_finite() {
-            return Err(SmootherError::NonFinite {
+            return Err(Error::NonFinite {
                 what: "start time".into(),
             });
         }
@@ -704,7 +647,7 @@ impl SmootherProblemBuilder {
             }
             AccelLimit::PerKnot(v) => {
                 if v.len() != n + 1 {
-                    return Err(SmootherError::LengthMismatch {
+                    return Err(Error::LengthMismatch {
                         what: "per-knot acceleration limits",
                         expected: n + 1,
                         got: v.len(),
@@ -725,19 +668,16 @@ impl SmootherProblemBuilder {
             Some(ms) => {
                 finite("minimum-speed direction", ms.direction)?;
                 if !ms.speed_mps.is_finite() {
-                    return Err(SmootherError::NonFinite {
+                    return Err(Error::NonFinite {
                         what: "minimum speed".into(),
                     });
                 }
                 in_range("minimum-speed bound".into(), ms.from_knot)?;
-                let direction = ms
-                    .direction
-                    .normalized()
-                    .ok_or(SmootherError::InvalidValue {
-                        what: "minimum-speed direction norm".into(),
-                        requirement: "> 0",
-                        value: ms.direction.norm(),
-                    })?;
+                let direction = ms.direction.normalized().ok_or(Error::InvalidValue {
+                    what: "minimum-speed direction norm".into(),
+                    requirement: "> 0",
+                    value: ms.direction.norm(),
+                })?;
                 Some(MinSpeedAlong { direction, ..ms })
             }
         };
@@ -746,13 +686,13 @@ impl SmootherProblemBuilder {
             in_range(format!("half-space {i}"), h.knot)?;
             finite(&format!("half-space {i} normal"), h.normal)?;
             if !h.offset_m.is_finite() {
-                return Err(SmootherError::NonFinite {
+                return Err(Error::NonFinite {
                     what: format!("half-space {i} offset"),
                 });
             }
             let norm = h.normal.norm();
             if norm <= 0.0 || !norm.is_finite() {
-                return Err(SmootherError::InvalidValue {
+                return Err(Error::InvalidValue {
                     what: format!("half-space {i} normal norm"),
                     requirement: "> 0",
                     value: norm,
@@ -772,13 +712,13 @@ impl SmootherProblemBuilder {
             if let Some(z) = z
                 && !z.is_finite()
             {
-                return Err(SmootherError::NonFinite { what: what.into() });
+                return Err(Error::NonFinite { what: what.into() });
             }
         }
         if let (Some(lo), Some(hi)) = (self.z_min, self.z_max)
             && lo > hi
         {
-            return Err(SmootherError::InvalidValue {
+            return Err(Error::InvalidValue {
                 what: format!("maximum altitude (minimum is {lo} m)"),
                 requirement: ">= the minimum altitude",
                 value: hi,
@@ -788,12 +728,12 @@ impl SmootherProblemBuilder {
             in_range(format!("waypoint {i}"), w.knot)?;
             finite(&format!("waypoint {i} position"), w.position)?;
             if !w.weight.is_finite() {
-                return Err(SmootherError::NonFinite {
+                return Err(Error::NonFinite {
                     what: format!("waypoint {i} weight"),
                 });
             }
             if w.weight < 0.0 {
-                return Err(SmootherError::InvalidValue {
+                return Err(Error::InvalidValue {
                     what: format!("waypoint {i} weight"),
                     requirement: ">= 0",
                     value: w.weight,
@@ -1263,7 +1203,7 @@ impl Smoother {
     /// A smoother with the solver settings of `config` (checked). The horizon and
     /// the weights of a solve come from its problem, so one smoother can solve
     /// problems of any N (a change of N rebuilds the solver).
-    pub fn new(config: &SmootherConfig) -> Result<Self, SmootherError> {
+    pub fn new(config: &SmootherConfig) -> Result<Self, Error> {
         config.check()?;
         Ok(Self {
             config: config.clone(),
@@ -1555,10 +1495,7 @@ mod tests {
             .half_space(0, Vec3::Z, 0.0)
             .build()
             .unwrap_err();
-        assert!(
-            matches!(e, SmootherError::KnotOutOfRange { knot: 0, .. }),
-            "{e}"
-        );
+        assert!(matches!(e, Error::KnotOutOfRange { knot: 0, .. }), "{e}");
     }
 
     #[test]
@@ -1569,7 +1506,7 @@ mod tests {
             .unwrap_err();
         assert_eq!(
             e,
-            SmootherError::LengthMismatch {
+            Error::LengthMismatch {
                 what: "per-knot acceleration limits",
                 expected: 41,
                 got: 40
