@@ -636,8 +636,8 @@ fn check_shards(folders: Vec<RunFolder>) -> Result<BTreeMap<u64, RunFolder>> {
         if h.ablation != h0.ablation {
             return Err(differ(
                 "ablation",
-                format!("{:?}", h0.ablation),
-                format!("{:?}", h.ablation),
+                h0.ablation.to_string(),
+                h.ablation.to_string(),
             ));
         }
         if h.predictor != h0.predictor {

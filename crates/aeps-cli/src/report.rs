@@ -933,7 +933,7 @@ fn html(s: &Summary, figures: &[Rendered], notes: &[String]) -> String {
         html_escape(&s.shard),
         s.missions_done,
         s.missions_planned,
-        html_escape(&serde_json::to_value(s.ablation).ok().and_then(|v| v.as_str().map(str::to_string)).unwrap_or_default()),
+        html_escape(s.ablation.name()),
         html_escape(&s.predictor)
     ));
     for n in notes {

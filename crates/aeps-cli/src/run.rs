@@ -396,7 +396,7 @@ pub fn trials_csv(
                         String::new()
                     }
                 }
-                "ablation" => format!("{:?}", opts.ablation).to_lowercase(),
+                "ablation" => opts.ablation.name().to_string(),
                 "scenario" => csv_field(&sc.name),
                 "case" => r.case.name().to_string(),
                 "outcome" => r.outcome.name().to_string(),
@@ -812,7 +812,7 @@ pub fn table(s: &Summary) -> String {
     let mut o = String::new();
     let note = if s.partial { "  (PARTIAL)" } else { "" };
     o.push_str(&format!(
-        "scenario {}  seed {}  missions {}/{}  ablation {:?}  predictor {}{note}\n\n",
+        "scenario {}  seed {}  missions {}/{}  ablation {}  predictor {}{note}\n\n",
         s.scenario, s.master_seed, s.missions_done, s.missions_planned, s.ablation, s.predictor
     ));
     let rows: [(&str, &str, Option<f64>); 9] = [

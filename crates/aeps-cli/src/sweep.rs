@@ -548,10 +548,7 @@ pub fn run_args(opts: &SweepOptions) -> Result<Vec<String>> {
         Some(m) => a.extend(["--model".to_string(), path_str(m, "model path")?]),
     }
     if opts.ablation != Ablation::None {
-        let name = serde_json::to_value(opts.ablation)?
-            .as_str()
-            .map(str::to_string)
-            .ok_or_else(|| anyhow!("ablation name"))?;
+        let name = opts.ablation.name().to_string();
         a.extend(["--ablation".to_string(), name]);
     }
     if !opts.mcap {

@@ -42,6 +42,48 @@ pub enum Ablation {
     NoReserve,
 }
 
+impl Ablation {
+    /// Every ablation, in documentation order.
+    pub const ALL: [Ablation; 5] = [
+        Ablation::None,
+        Ablation::NoPrecharge,
+        Ablation::Oracle,
+        Ablation::PhysicsPredictor,
+        Ablation::NoReserve,
+    ];
+    /// The one spelling of the ablation everywhere (command line, summary.json,
+    /// trials.csv, tables): kebab-case, as serde writes it.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Ablation::None => "none",
+            Ablation::NoPrecharge => "no-precharge",
+            Ablation::Oracle => "oracle",
+            Ablation::PhysicsPredictor => "physics-predictor",
+            Ablation::NoReserve => "no-reserve",
+        }
+    }
+}
+
+impl std::fmt::Display for Ablation {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for Ablation {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        Ablation::ALL
+            .into_iter()
+            .find(|a| a.name() == s)
+            .ok_or_else(|| {
+                let names: Vec<&str> = Ablation::ALL.iter().map(|a| a.name()).collect();
+                format!("unknown ablation {s:?}: one of {}", names.join(", "))
+            })
+    }
+}
+
 /// How a mission ended.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -672,5 +714,22 @@ impl Mission {
             tilt_bound_steps: tilt_bound,
             predictor_mae_w: nan_if(n_pred, pred_err),
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ablation_has_one_spelling() {
+        for a in Ablation::ALL {
+            let serde = serde_json::to_value(a).unwrap();
+            assert_eq!(serde.as_str(), Some(a.name()), "serde and name agree");
+            assert_eq!(a.to_string(), a.name());
+            assert_eq!(a.name().parse::<Ablation>(), Ok(a));
+        }
+        let e = "NoPrecharge".parse::<Ablation>().unwrap_err();
+        assert!(e.contains("no-precharge"), "{e}");
     }
 }
