@@ -305,9 +305,6 @@ pub fn check_name(name: &str) -> Result<(), ConfigError> {
         .chars()
         .next()
         .is_some_and(|c| c.is_ascii_alphanumeric());
-    if name.is_empty() {
-        return Err(ConfigError::new("name", "must not be empty"));
-    }
     if !starts_ok || !name.chars().all(ok_char) || name.len() > MAX_NAME_LEN {
         return Err(ConfigError::new(
             "name",
@@ -469,5 +466,52 @@ mod tests {
             "{e}"
         );
         assert!(e.reason.contains("-5"), "{e}");
+    }
+
+    #[test]
+    fn derived_figures_follow_the_bus_and_a_given_value_wins() {
+        use aeps_core::ems::PredictiveStrategy;
+        let s = parse_scenario(
+            "name = \"t\"\n[power.battery]\nmax_power_w = 100.0\n",
+            "t.toml",
+        )
+        .unwrap();
+        assert_eq!(s.budget().p_max_w, 130.0);
+        assert_eq!(s.budget().bus_peak_w, 430.0);
+        let bus = aeps_core::bus::PowerBus::new(&s.power).unwrap().state(0.01);
+        let derived = PredictiveStrategy::new(s.ems.predictive);
+        assert_eq!(derived.precharge_power_w(&bus), 130.0, "all of P_max");
+        assert_eq!(s.metrics.agility.power_reference(s.budget()), 430.0);
+        let given = parse_scenario(
+            "name = \"t\"\n[power.battery]\nmax_power_w = 100.0\n[ems.predictive]\nprecharge_power_w = 50.0\n[metrics.agility]\npower_reference_w = 460.0\n",
+            "t.toml",
+        )
+        .unwrap();
+        let strategy = PredictiveStrategy::new(given.ems.predictive);
+        assert_eq!(strategy.precharge_power_w(&bus), 50.0);
+        assert_eq!(given.metrics.agility.power_reference(given.budget()), 460.0);
+        let e = parse_scenario(
+            "name = \"t\"\n[ems.predictive]\nprecharge_power_w = -1.0\n",
+            "t.toml",
+        )
+        .unwrap_err();
+        assert_eq!(
+            (e.line, e.path.as_str()),
+            (3, "ems.predictive.precharge_power_w"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn names_that_are_not_folder_names_are_refused() {
+        for bad in ["../../etc", "a/b", "", ".hidden", "-x", "with space", "é"] {
+            let src = format!("name = {bad:?}\n");
+            let e = parse_scenario(&src, "t.toml").unwrap_err();
+            assert_eq!((e.line, e.path.as_str()), (1, "name"), "{bad:?}: {e}");
+            assert!(e.reason.contains("names the run folder"), "{bad:?}: {e}");
+        }
+        for good in ["high", "paper-literal", "a.b_c-1", "X"] {
+            parse_scenario(&format!("name = {good:?}\n"), "t.toml").unwrap();
+        }
     }
 }
