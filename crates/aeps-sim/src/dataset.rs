@@ -9,6 +9,7 @@
 //! still air and the `paper` label adds the paper's curvature terms (DESIGN.md
 //! section 6). One sample per knot; samples of one plan share a trajectory id.
 
+use crate::fly::FlightStep;
 use crate::fly::uav::UavModel;
 use crate::mission::{Ablation, Mission, MissionSpec};
 use crate::plan::Case;
@@ -58,19 +59,16 @@ pub fn fly_for_labels<W: WindField>(sc: &Scenario, knots: &[Knot], wind: &W) -> 
     let mut k = 0usize;
     while t < t_end {
         let w = wind.wind_at(t, p);
-        let Some(a_cmd) = uav.track_plan(knots, t, p, v) else {
+        let Some(step) = FlightStep::along(&mut uav, &mut bus, &mut ems, knots, t, p, v, w, dt)
+        else {
             break;
         };
-        let d = uav.demand(a_cmd, v, w, bus.state(dt).bus_max_w(), dt);
-        let s = bus.step(d.load_w, dt, &mut ems);
-        let thrust = uav.thrust_for_delivered(&d, s.to_load_w, v, w);
-        let f = uav.force_n(thrust, v, w);
         while k + 1 < knots.len() && knots[k + 1].t_s <= t {
             k += 1;
         }
-        sums[k] += s.to_load_w;
+        sums[k] += step.power.to_load_w;
         counts[k] += 1;
-        v += (f / uav.mass_kg() - Vec3::Z * G) * dt;
+        v += (step.force_n / uav.mass_kg() - Vec3::Z * G) * dt;
         p += v * dt;
         t += dt;
     }

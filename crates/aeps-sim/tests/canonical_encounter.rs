@@ -18,6 +18,7 @@ use aeps_core::bus::{PowerBus, PowerSystemConfig};
 use aeps_core::ems::{PredictiveConfig, PredictiveStrategy, RuleBasedConfig, RuleBasedStrategy};
 use aeps_core::predictor::{Knot, PhysicsPredictor};
 use aeps_core::propulsion::AnyPowerModel;
+use aeps_sim::fly::FlightStep;
 use aeps_sim::fly::uav::{AirframeConfig, UavModel};
 use aeps_sim::plan::{Case, ObstacleTrack, Plan, PlanInput, PlanKind, Planner, PlannerConfig};
 use aeps_sim::world::route::PatrolRoute;
@@ -65,13 +66,10 @@ fn fly(knots: &[Knot], cap_soc: f64, airframe: AirframeConfig) -> (f64, f64) {
     let mut peak = 0.0f64;
     for k in 0..300 {
         let t = f64::from(k) * dt;
-        let a_cmd = uav.track_plan(knots, t, p, v).unwrap();
-        let d = uav.demand(a_cmd, v, Vec3::ZERO, bus.state(dt).bus_max_w(), dt);
-        let s = bus.step(d.load_w, dt, &mut ems);
-        peak = peak.max(s.to_load_w);
-        let thrust = uav.thrust_for_delivered(&d, s.to_load_w, v, Vec3::ZERO);
-        let f = uav.force_n(thrust, v, Vec3::ZERO);
-        v += (f / uav.mass_kg() - Vec3::Z * G) * dt;
+        let step = FlightStep::along(&mut uav, &mut bus, &mut ems, knots, t, p, v, Vec3::ZERO, dt)
+            .unwrap();
+        peak = peak.max(step.power.to_load_w);
+        v += (step.force_n / uav.mass_kg() - Vec3::Z * G) * dt;
         p += v * dt;
         min_margin = min_margin.min(margin(p, t + dt));
     }

@@ -7,6 +7,7 @@ use aeps_core::bus::{PowerBus, PowerSystemConfig};
 use aeps_core::ems::{RuleBasedConfig, RuleBasedStrategy};
 use aeps_core::power_motion::PowerMotion;
 use aeps_core::propulsion::{FlightState, LiuConfig, PowerModelConfig};
+use aeps_sim::fly::FlightStep;
 use aeps_sim::fly::uav::{AirframeConfig, UavModel};
 use aeps_sim::telemetry::BindingLimit;
 use aeps_sim::world::route::PatrolRoute;
@@ -49,14 +50,10 @@ fn acceleration_is_what_the_power_buys() {
     for step in 0..300 {
         let t = f64::from(step) * dt;
         let v = Vec3::from_array(world.uav_velocity(h).unwrap());
-        available = bus.state(dt).bus_max_w();
-        let d = uav.demand(command, v, Vec3::ZERO, available, dt);
-        assert_eq!(d.binding, BindingLimit::Power);
-        let s = bus.step(d.load_w, dt, &mut ems);
-        let thrust = uav.thrust_for_delivered(&d, s.to_load_w, v, Vec3::ZERO);
-        world
-            .set_uav_force(h, uav.force_n(thrust, v, Vec3::ZERO).to_array())
-            .unwrap();
+        let flown = FlightStep::fly(&mut uav, &mut bus, &mut ems, command, v, Vec3::ZERO, dt);
+        available = flown.available_w;
+        assert_eq!(flown.demand.binding, BindingLimit::Power);
+        world.set_uav_force(h, flown.force_n.to_array()).unwrap();
         world.step(t, dt).unwrap();
         if step == 200 || step == 299 {
             v_marks.push(Vec3::from_array(world.uav_velocity(h).unwrap()));

@@ -18,7 +18,6 @@
 //!   when the manoeuvre starts; the first candidate the predicted supply covers wins.
 //!   If none does, the normal mode is flown.
 
-use aeps_core::G;
 use aeps_core::Vec3;
 use aeps_core::bus::{BusState, PowerBudget};
 use aeps_core::ems::{EnergyStrategy, ProfileView};
@@ -35,6 +34,7 @@ use crate::plan::smoother::{
     fallback_brake_and_climb,
 };
 use crate::plan::trajectory::sample_trajectory;
+pub use crate::sense::perception::ObstacleTrack;
 use crate::world::route::PatrolRoute;
 use crate::{ConfigError, Error};
 
@@ -209,37 +209,6 @@ impl PlannerConfig {
             }
         }
         Ok(())
-    }
-}
-
-/// What the planner knows of an obstacle: a lidar track, never ground truth.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct ObstacleTrack {
-    /// Track id.
-    pub id: u64,
-    /// Centre (m).
-    pub position: Vec3,
-    /// Estimated velocity (m/s).
-    pub velocity: Vec3,
-    /// Half extents of its box (m).
-    pub half_extents: Vec3,
-}
-
-impl ObstacleTrack {
-    /// Predicted centre after `dt_s` (constant velocity; ballistic when falling).
-    #[must_use]
-    pub fn predict(&self, dt_s: f64) -> Vec3 {
-        let mut p = self.position + self.velocity * dt_s;
-        if self.velocity.z < -1.0 {
-            p.z -= 0.5 * G * dt_s * dt_s;
-        }
-        p.z = p.z.max(self.half_extents.z);
-        p
-    }
-    /// Radius of a sphere around its box (m).
-    #[must_use]
-    pub fn radius_m(&self) -> f64 {
-        self.half_extents.norm()
     }
 }
 

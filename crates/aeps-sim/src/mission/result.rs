@@ -1,0 +1,141 @@
+//! What a mission measured: its [`Outcome`] and its [`MissionResult`].
+
+use crate::plan::Case;
+use serde::{Deserialize, Serialize};
+
+/// How a mission ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Outcome {
+    /// Route completed without collision.
+    Success,
+    /// The hull touched something.
+    Collision,
+    /// The time limit passed.
+    Timeout,
+    /// The bus could not hold the UAV up.
+    EnergyDepleted,
+    /// NaN, infinity or an impossible state.
+    NumericalFault,
+}
+
+impl Outcome {
+    /// Lowercase name.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Outcome::Success => "success",
+            Outcome::Collision => "collision",
+            Outcome::Timeout => "timeout",
+            Outcome::EnergyDepleted => "energy_depleted",
+            Outcome::NumericalFault => "numerical_fault",
+        }
+    }
+}
+
+/// Everything measured in one mission.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MissionResult {
+    /// Case flown.
+    pub case: Case,
+    /// Trial index.
+    pub trial: u64,
+    /// Trial seed.
+    pub seed: u64,
+    /// Outcome.
+    pub outcome: Outcome,
+    /// Message for faults and collisions.
+    pub detail: String,
+    /// Mission duration (s).
+    pub duration_s: f64,
+    /// Route length (m).
+    pub route_length_m: f64,
+    /// Arc length of route completed (m).
+    pub route_done_m: f64,
+    /// Safety: minimum clearance (m), 0 after a collision.
+    pub safety_min_m: f64,
+    /// Minimum clearance to buildings (m).
+    pub safety_static_m: f64,
+    /// Minimum clearance to vehicles (m).
+    pub safety_vehicle_m: f64,
+    /// Minimum clearance to falling objects (m).
+    pub safety_falling_m: f64,
+    /// Minimum clearance to other UAVs (m).
+    pub safety_uav_m: f64,
+    /// Minimum clearance to the nearest dynamic obstacle (m).
+    pub safety_dynamic_m: f64,
+    /// Mean Menger curvature (1/m).
+    pub curvature_mean_per_m: f64,
+    /// Variance of curvature (1/m^2).
+    pub curvature_var: f64,
+    /// Maximum curvature (1/m).
+    pub curvature_max_per_m: f64,
+    /// Mean electrical power (W).
+    pub power_mean_w: f64,
+    /// Peak electrical power (W).
+    pub power_peak_w: f64,
+    /// Agility.
+    pub agility: f64,
+    /// Energy from fuel cell, battery, capacitor (J, net at the bus).
+    pub energy_fuel_cell_j: f64,
+    /// Battery energy (J).
+    pub energy_battery_j: f64,
+    /// Capacitor energy (J, net; negative when it ended fuller).
+    pub energy_capacitor_j: f64,
+    /// Hydrogen used (g).
+    pub hydrogen_g: f64,
+    /// Unmet energy (J).
+    pub unmet_energy_j: f64,
+    /// Time with load above P_max (s).
+    pub time_above_p_max_s: f64,
+    /// Mean capacitor SOC when an avoidance started (NaN if none).
+    #[serde(deserialize_with = "f64_or_nan")]
+    pub cap_soc_at_manoeuvre: f64,
+    /// Capacitor SOC at the end.
+    pub cap_soc_end: f64,
+    /// Dynamic obstacles that came within lidar range.
+    pub encounters: u32,
+    /// Avoidance plans started.
+    pub avoidances: u32,
+    /// AEPS avoidances that fell back to the normal mode.
+    pub fallbacks: u32,
+    /// Replans.
+    pub replans: u32,
+    /// Mean clearance of the avoidance modes chosen (m; NaN if none).
+    #[serde(deserialize_with = "f64_or_nan")]
+    pub mode_clearance_mean_m: f64,
+    /// Mean speed of the avoidance modes chosen (m/s; NaN if none).
+    #[serde(deserialize_with = "f64_or_nan")]
+    pub mode_speed_mean_mps: f64,
+    /// Avoidance plans the QP smoother solved.
+    pub smoother_solved: u32,
+    /// Avoidance plans the smoother did not solve (the geometric plan was flown, or
+    /// a safe stop when that was predicted to hit).
+    pub smoother_failed: u32,
+    /// Avoidance plans whose smoother solve fell back from the structured solver to
+    /// Clarabel (it did not converge); they count in `smoother_solved` or
+    /// `smoother_failed` by Clarabel's outcome.
+    #[serde(default)]
+    pub smoother_fallbacks: u32,
+    /// Replans that fell back to the safe stop (brake and climb): the smoother failed
+    /// and the geometric avoidance was predicted to hit.
+    #[serde(default)]
+    pub safe_stops: u32,
+    /// Plans handed to the controller whose knot accelerations exceed their mode's
+    /// acceleration limit (relative excess over 1e-5). Zero by construction (the
+    /// governor, the QP's cone, the safe stop's bound); counted to prove it.
+    #[serde(default)]
+    pub infeasible_plans: u32,
+    /// Steps where power bound the acceleration.
+    pub power_bound_steps: u32,
+    /// Steps where tilt bound.
+    pub tilt_bound_steps: u32,
+    /// Mean absolute error of the plan's predicted power against the flown power (W).
+    #[serde(deserialize_with = "f64_or_nan")]
+    pub predictor_mae_w: f64,
+}
+
+/// Deserialize an `f64` written as `null` (serde_json's NaN) back to NaN.
+fn f64_or_nan<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+}
