@@ -60,6 +60,41 @@ fn same_seed_same_bits() {
 }
 
 #[test]
+fn a_mission_stepped_by_a_host_equals_a_run() {
+    // An external host steps the mission itself and reads it between steps.
+    let sc = scenario();
+    let spec = MissionSpec::new(&sc, Case::Aeps, 3);
+    let (mut r1, mut r2) = (Recorder::default(), Recorder::default());
+    let whole = Mission::run(&spec, &mut r1).expect("runs");
+    let mut mission = Mission::new(spec).expect("builds");
+    let mut steps = 0u64;
+    let mut last_t = -1.0;
+    let outcome = loop {
+        if let Some(o) = mission.step(&mut r2).expect("steps") {
+            break o;
+        }
+        assert!(mission.time_s() > last_t, "time advances");
+        last_t = mission.time_s();
+        steps += 1;
+        assert!(mission.plan().is_some(), "a plan is flown after the first step");
+    };
+    assert_eq!(outcome, whole.outcome);
+    assert!(steps > 100, "{steps} steps");
+    assert_eq!(
+        mission.step(&mut r2).expect("ended"),
+        Some(outcome),
+        "an ended mission stays ended and emits nothing more"
+    );
+    assert_eq!(mission.tally().replans, whole.replans);
+    let stepped = mission.finish();
+    assert_eq!(
+        serde_json::to_string(&stepped).unwrap(),
+        serde_json::to_string(&whole).unwrap()
+    );
+    assert_eq!(digest(&r1), digest(&r2));
+}
+
+#[test]
 fn different_seeds_differ_and_cases_share_the_world() {
     let sc = scenario();
     let run = |trial, case| {
