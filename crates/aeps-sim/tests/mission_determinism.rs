@@ -76,7 +76,10 @@ fn a_mission_stepped_by_a_host_equals_a_run() {
         assert!(mission.time_s() > last_t, "time advances");
         last_t = mission.time_s();
         steps += 1;
-        assert!(mission.plan().is_some(), "a plan is flown after the first step");
+        assert!(
+            mission.plan().is_some(),
+            "a plan is flown after the first step"
+        );
     };
     assert_eq!(outcome, whole.outcome);
     assert!(steps > 100, "{steps} steps");

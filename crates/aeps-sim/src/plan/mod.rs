@@ -26,308 +26,23 @@ use aeps_core::predictor::{Knot, PowerEstimate, PowerPredictor};
 use aeps_core::propulsion::{AnyPowerModel, FlightState};
 use serde::{Deserialize, Serialize};
 
+mod avoidance;
+mod config;
+mod govern;
 pub mod smoother;
+mod threats;
 pub mod trajectory;
 
+pub use avoidance::avoidance_problem;
+pub use config::{AepsModesConfig, NormalModeConfig, PlannerConfig};
+pub use govern::{GOVERNOR_OMEGA, GOVERNOR_SUBSTEPS, accel_excess, govern};
+
+use crate::Error;
 use crate::plan::smoother::{
-    Smoother, SmootherConfig, SmootherMethod, SmootherProblem, SmootherStatus,
-    fallback_brake_and_climb,
+    Smoother, SmootherConfig, SmootherMethod, SmootherStatus, fallback_brake_and_climb,
 };
-use crate::plan::trajectory::sample_trajectory;
 pub use crate::sense::perception::ObstacleTrack;
 use crate::world::route::PatrolRoute;
-use crate::{ConfigError, Error};
-
-/// The normal case's fixed avoidance setting (DESIGN.md section 4).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct NormalModeConfig {
-    /// Clearance kept from obstacles (m). Default 1.0.
-    pub clearance_m: f64,
-    /// Speed (m/s). Default 5.
-    pub speed_mps: f64,
-    /// Fraction of the P_max-supported acceleration held back. Default 0.1.
-    pub accel_margin: f64,
-}
-
-impl Default for NormalModeConfig {
-    fn default() -> Self {
-        NormalModeConfig {
-            clearance_m: 1.0,
-            speed_mps: 5.0,
-            accel_margin: 0.1,
-        }
-    }
-}
-
-/// The AEPS action-mode ranges (the paper's).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct AepsModesConfig {
-    /// Smallest clearance (m). Default 1.
-    pub clearance_min_m: f64,
-    /// Largest clearance (m). Default 3.
-    pub clearance_max_m: f64,
-    /// Clearance candidates between min and max. Default 3.
-    pub clearance_steps: u32,
-    /// Slowest speed (m/s). Default 3.
-    pub speed_min_mps: f64,
-    /// Fastest speed (m/s). Default 8.
-    pub speed_max_mps: f64,
-    /// Speed candidates between min and max. Default 3.
-    pub speed_steps: u32,
-    /// Largest mean curvature of an avoidance (1/m). Default 1.
-    pub mean_curvature_max_per_m: f64,
-    /// Shortest avoidance leg (m). Default 30.
-    pub leg_min_m: f64,
-    /// Longest avoidance leg (m). Default 45.
-    pub leg_max_m: f64,
-    /// Fraction of the whole-bus-supported acceleration held back. Default 0.1.
-    pub accel_margin: f64,
-}
-
-impl Default for AepsModesConfig {
-    fn default() -> Self {
-        AepsModesConfig {
-            clearance_min_m: 1.0,
-            clearance_max_m: 3.0,
-            clearance_steps: 3,
-            speed_min_mps: 3.0,
-            speed_max_mps: 8.0,
-            speed_steps: 3,
-            mean_curvature_max_per_m: 1.0,
-            leg_min_m: 30.0,
-            leg_max_m: 45.0,
-            accel_margin: 0.1,
-        }
-    }
-}
-
-/// Planner parameters.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct PlannerConfig {
-    /// Steady replanning rate (Hz). Default 2.
-    pub replan_hz: f64,
-    /// Knots per plan. Default 40.
-    pub horizon_knots: u32,
-    /// Time between knots (s). Default 0.25 (a 10 s horizon).
-    pub knot_dt_s: f64,
-    /// Patrol (cruise) speed of both cases outside avoidances (m/s). Default 5.
-    pub cruise_speed_mps: f64,
-    /// The normal case's fixed mode.
-    pub normal: NormalModeConfig,
-    /// The AEPS case's mode ranges.
-    pub aeps: AepsModesConfig,
-    /// Tracks slower than this are static obstacles (m/s). Default 0.5.
-    pub static_speed_mps: f64,
-}
-
-impl Default for PlannerConfig {
-    fn default() -> Self {
-        PlannerConfig {
-            replan_hz: 2.0,
-            horizon_knots: 40,
-            knot_dt_s: 0.25,
-            cruise_speed_mps: 5.0,
-            normal: NormalModeConfig::default(),
-            aeps: AepsModesConfig::default(),
-            static_speed_mps: 0.5,
-        }
-    }
-}
-
-impl PlannerConfig {
-    /// Check the ranges.
-    pub fn validate(&self) -> Result<(), ConfigError> {
-        let a = &self.aeps;
-        let checks = [
-            ("planner.replan_hz", self.replan_hz, 0.1, 50.0),
-            ("planner.knot_dt_s", self.knot_dt_s, 0.02, 2.0),
-            ("planner.cruise_speed_mps", self.cruise_speed_mps, 0.5, 30.0),
-            (
-                "planner.normal.clearance_m",
-                self.normal.clearance_m,
-                0.0,
-                20.0,
-            ),
-            ("planner.normal.speed_mps", self.normal.speed_mps, 0.5, 30.0),
-            (
-                "planner.normal.accel_margin",
-                self.normal.accel_margin,
-                0.0,
-                0.9,
-            ),
-            ("planner.aeps.clearance_min_m", a.clearance_min_m, 0.0, 20.0),
-            (
-                "planner.aeps.clearance_max_m",
-                a.clearance_max_m,
-                a.clearance_min_m,
-                20.0,
-            ),
-            ("planner.aeps.speed_min_mps", a.speed_min_mps, 0.5, 30.0),
-            (
-                "planner.aeps.speed_max_mps",
-                a.speed_max_mps,
-                a.speed_min_mps,
-                30.0,
-            ),
-            (
-                "planner.aeps.mean_curvature_max_per_m",
-                a.mean_curvature_max_per_m,
-                0.0,
-                10.0,
-            ),
-            ("planner.aeps.leg_min_m", a.leg_min_m, 1.0, 500.0),
-            ("planner.aeps.leg_max_m", a.leg_max_m, a.leg_min_m, 500.0),
-            ("planner.aeps.accel_margin", a.accel_margin, 0.0, 0.9),
-            ("planner.static_speed_mps", self.static_speed_mps, 0.0, 10.0),
-        ];
-        for (f, v, lo, hi) in checks {
-            if !(v.is_finite() && v >= lo && v <= hi) {
-                return Err(ConfigError::new(
-                    f,
-                    format!("must be within {lo}..{hi}, got {v}"),
-                ));
-            }
-        }
-        if !(2..=400).contains(&self.horizon_knots) {
-            return Err(ConfigError::new(
-                "planner.horizon_knots",
-                format!("must be within 2..400, got {}", self.horizon_knots),
-            ));
-        }
-        for (f, n) in [
-            ("planner.aeps.clearance_steps", a.clearance_steps),
-            ("planner.aeps.speed_steps", a.speed_steps),
-        ] {
-            if !(1..=20).contains(&n) {
-                return Err(ConfigError::new(
-                    f,
-                    format!("must be within 1..20, got {n}"),
-                ));
-            }
-        }
-        Ok(())
-    }
-}
-
-/// Make a geometric plan dynamically feasible for an acceleration limit: fly its
-/// reference (the curve the controller samples, [`sample_trajectory`]) with a
-/// critically damped tracking law (natural frequency [`GOVERNOR_OMEGA`], acceleration
-/// feedforward) whose acceleration is saturated at `a_max`, integrated in
-/// [`GOVERNOR_SUBSTEPS`] exact constant-acceleration sub-steps per knot interval, and
-/// keep the flown state at the knots: each knot takes the position and velocity
-/// reached and the acceleration held over the sub-step before it.
-///
-/// Knot 0 keeps its position and velocity and takes the acceleration `a0` (the
-/// UAV's, clamped to `a_max`), so a plan is continuous in acceleration with the one
-/// flown before it: the controller's reference ramps from `a0` over the first
-/// interval instead of stepping. Where the geometric plan asks for no more than
-/// `a_max` the result follows it closely; where it asks for more (a route corner, a
-/// start velocity far from the plan's, a speed step) it rounds the corner as the UAV
-/// would have to. Every knot's acceleration norm is at most `a_max` afterwards, and so
-/// is the controller's reference between knots, which interpolates it linearly.
-pub fn govern(knots: &mut [Knot], a_max: f64, a0: Vec3) {
-    let a_max = if a_max.is_finite() {
-        a_max.max(0.0)
-    } else {
-        0.0
-    };
-    let clamp = |a: Vec3| {
-        let n = a.norm();
-        if n > a_max && n > 0.0 {
-            a * (a_max / n)
-        } else if n.is_finite() {
-            a
-        } else {
-            Vec3::ZERO
-        }
-    };
-    let a0 = clamp(a0);
-    if knots.len() < 2 {
-        if let Some(k) = knots.first_mut() {
-            k.acceleration = a0;
-        }
-        return;
-    }
-    let reference = knots.to_vec();
-    let (w2, w2z) = (GOVERNOR_OMEGA * GOVERNOR_OMEGA, 2.0 * GOVERNOR_OMEGA);
-    let law = |t: f64, p: Vec3, v: Vec3| {
-        sample_trajectory(&reference, t).map_or(Vec3::ZERO, |r| {
-            clamp(r.acceleration + (r.position - p) * w2 + (r.velocity - v) * w2z)
-        })
-    };
-    let (mut p, mut v, mut a) = (reference[0].position, reference[0].velocity, a0);
-    knots[0].acceleration = a0;
-    for k in 1..knots.len() {
-        let (t0, t1) = (reference[k - 1].t_s, reference[k].t_s);
-        let h = (t1 - t0) / GOVERNOR_SUBSTEPS as f64;
-        for i in 0..GOVERNOR_SUBSTEPS {
-            a = law(t0 + i as f64 * h, p, v);
-            p += v * h + a * (0.5 * h * h);
-            v += a * h;
-        }
-        knots[k] = Knot {
-            t_s: t1,
-            position: p,
-            velocity: v,
-            acceleration: a,
-        };
-    }
-}
-
-/// Natural frequency (rad/s) of [`govern`]'s tracking law.
-pub const GOVERNOR_OMEGA: f64 = 4.0;
-
-/// Sub-steps per knot interval in [`govern`] (0.05 s at the default 0.25 s knots).
-pub const GOVERNOR_SUBSTEPS: usize = 5;
-
-/// Largest knot acceleration norm of a plan over its limit, relative: 0 when every
-/// knot's `|a| <= limit`.
-#[must_use]
-pub fn accel_excess(knots: &[Knot], limit_mps2: f64) -> f64 {
-    let worst = knots
-        .iter()
-        .map(|k| k.acceleration.norm())
-        .fold(0.0, f64::max);
-    ((worst - limit_mps2) / limit_mps2.max(1e-9)).max(0.0)
-}
-
-/// The closest approach of a track's predicted centre to a plan on each knot
-/// interval, both moving linearly between knots: `(time from t0, distance, obstacle
-/// centre then)` per interval (or the single knot of a one-knot plan). Checking only
-/// the knots would miss a fast crossing between them (two UAVs closing at 13 m/s
-/// cover 3 m per 0.25 s knot interval).
-fn closest_approaches<'a>(
-    track: &'a ObstacleTrack,
-    knots: &'a [Knot],
-    t0: f64,
-) -> impl Iterator<Item = (f64, f64, Vec3)> + 'a {
-    let single = (knots.len() == 1).then(|| {
-        let k = knots[0];
-        let o = track.predict(k.t_s - t0);
-        (k.t_s - t0, k.position.distance(o), o)
-    });
-    knots
-        .windows(2)
-        .map(move |w| {
-            let (a, b) = (w[0], w[1]);
-            let (oa, ob) = (track.predict(a.t_s - t0), track.predict(b.t_s - t0));
-            let r0 = a.position - oa;
-            let d = (b.position - ob) - r0;
-            let dd = d.dot(d);
-            let s = if dd > 1e-12 {
-                (-r0.dot(d) / dd).clamp(0.0, 1.0)
-            } else {
-                0.0
-            };
-            let t = a.t_s + s * (b.t_s - a.t_s) - t0;
-            ((r0 + d * s).norm(), t, oa + (ob - oa) * s)
-        })
-        .map(|(dist, t, o)| (t, dist, o))
-        .chain(single)
-}
 
 /// A smoother over the planner's horizon (its knots after the fixed start, at its
 /// knot spacing) with the interior-point settings of `settings`.
@@ -337,49 +52,6 @@ fn smoother_for(cfg: &PlannerConfig, settings: &SmootherConfig) -> Result<Smooth
         dt_s: cfg.knot_dt_s,
         ..settings.clone()
     })
-}
-
-/// The QP the planner smooths an avoidance with: minimum jerk near the geometric
-/// plan's knots (a waypoint at each), the mode's acceleration bound as a cone at every
-/// knot, a speed bound, a minimum altitude, and one separating half-space per knot
-/// keeping the obstacle's predicted centre `radius + hull + clearance / 2` away (or, at
-/// a knot where the geometric plan is already closer, no closer than it). Every knot
-/// gets its half-space, so consecutive replans share the problem's structure and the
-/// smoother reuses its solver and factorization pattern.
-pub fn avoidance_problem(
-    cfg: &SmootherConfig,
-    knots: &[Knot],
-    mode: &AvoidanceMode,
-    track: &ObstacleTrack,
-    t0: f64,
-    hull: f64,
-    max_speed_mps: f64,
-) -> Result<SmootherProblem, Error> {
-    let Some(first) = knots.first() else {
-        return Err(Error::LengthMismatch {
-            what: "avoidance knots",
-            expected: cfg.knots + 1,
-            got: 0,
-        });
-    };
-    let mut b = SmootherProblem::builder(cfg, *first)
-        .accel_limit(mode.accel_limit_mps2.max(0.5))
-        .max_speed(max_speed_mps)
-        .min_altitude(2.0);
-    let need = track.radius_m() + hull + 0.5 * mode.clearance_m;
-    for (k, kn) in knots.iter().enumerate().skip(1) {
-        b = b.waypoint(k, kn.position);
-        let o = track.predict(kn.t_s - t0);
-        let rel = kn.position - o;
-        let nrm = rel.normalized().unwrap_or_else(|| {
-            Vec3::new(-kn.velocity.y, kn.velocity.x, 0.0)
-                .normalized()
-                .unwrap_or(Vec3::Y)
-        });
-        let offset = (nrm.dot(o) + need).min(nrm.dot(kn.position));
-        b = b.half_space(k, nrm, offset);
-    }
-    b.build()
 }
 
 /// An avoidance mode.
@@ -732,33 +404,6 @@ impl Planner {
         self.offset * (1.0 - quintic(dt / 3.0))
     }
 
-    /// Time to conflict and the closest approach of a track to a trajectory.
-    fn conflict(
-        track: &ObstacleTrack,
-        knots: &[Knot],
-        t0: f64,
-        needed: f64,
-    ) -> Option<(f64, f64, Vec3)> {
-        let mut best: Option<(f64, f64, Vec3)> = None;
-        for (t, dist, o) in closest_approaches(track, knots, t0) {
-            let d = dist - track.radius_m();
-            if d < needed && best.is_none_or(|b| d < b.1) {
-                best = Some((t, d, o));
-            }
-        }
-        best
-    }
-
-    fn min_margin(tracks: &[ObstacleTrack], knots: &[Knot], t0: f64, hull: f64) -> f64 {
-        let mut m = f64::INFINITY;
-        for tr in tracks {
-            for (_, dist, _) in closest_approaches(tr, knots, t0) {
-                m = m.min(dist - tr.radius_m() - hull);
-            }
-        }
-        m
-    }
-
     fn lateral_for(
         &self,
         inp: &PlanInput<'_>,
@@ -809,9 +454,33 @@ impl Planner {
         predictor: Option<&dyn PowerPredictor>,
         strategy: &S,
     ) -> Plan {
-        let cruise = self.cfg.cruise_speed_mps;
-        let nominal = self.build(inp, cruise, self.a_normal, None);
-        // Threats: moving tracks that conflict with the nominal plan, earliest first.
+        let nominal = self.build(inp, self.cfg.cruise_speed_mps, self.a_normal, None);
+        let Some((track, ttc)) = self.earliest_threat(inp, &nominal) else {
+            return self.patrol(nominal, predictor);
+        };
+        let mut candidates = 0u32;
+        if self.case == Case::Aeps
+            && let Some(plan) = self.aeps_avoidance(
+                inp,
+                &nominal,
+                &track,
+                ttc,
+                predictor,
+                strategy,
+                &mut candidates,
+            )
+        {
+            return plan;
+        }
+        self.fixed_avoidance(inp, &nominal, &track, ttc, predictor, candidates)
+    }
+
+    /// Threats: moving tracks that conflict with the nominal plan, earliest first.
+    fn earliest_threat(
+        &self,
+        inp: &PlanInput<'_>,
+        nominal: &[Knot],
+    ) -> Option<(ObstacleTrack, f64)> {
         let mut threat: Option<(ObstacleTrack, f64)> = None;
         let needed = self
             .cfg
@@ -820,88 +489,116 @@ impl Planner {
             .max(self.cfg.normal.clearance_m)
             + inp.hull_radius_m;
         for tr in inp.tracks {
-            if let Some((ttc, _, _)) = Self::conflict(tr, &nominal, inp.t_s, needed)
+            if let Some((ttc, _, _)) = threats::conflict(tr, nominal, inp.t_s, needed)
                 && threat.is_none_or(|(_, t)| ttc < t)
             {
                 threat = Some((*tr, ttc));
             }
         }
-        let Some((track, ttc)) = threat else {
-            self.offset = self.offset_decay(1.0 / self.cfg.replan_hz);
-            let predicted = self.predict(predictor, &nominal);
-            return Plan {
-                knots: nominal,
-                kind: PlanKind::Patrol,
-                mode: AvoidanceMode {
-                    clearance_m: 0.0,
-                    speed_mps: cruise,
-                    accel_limit_mps2: self.a_normal,
-                },
-                threat: None,
-                time_to_conflict_s: f64::INFINITY,
-                predicted,
-                candidates: 0,
-                smoother: None,
-                smoother_fell_back: false,
-            };
-        };
-        let mut candidates = 0u32;
-        if self.case == Case::Aeps {
-            let a = self.cfg.aeps;
-            for ci in (0..a.clearance_steps).rev() {
-                let c = lerp(a.clearance_min_m, a.clearance_max_m, ci, a.clearance_steps);
-                for si in (0..a.speed_steps).rev() {
-                    let v = lerp(a.speed_min_mps, a.speed_max_mps, si, a.speed_steps);
-                    candidates += 1;
-                    let (lat, side) =
-                        self.lateral_for(inp, &nominal, &track, ttc, c, self.a_bus, v);
-                    self.side = side;
-                    let knots = self.build(inp, v, self.a_bus, Some(&lat));
-                    let mm = Self::min_margin(
-                        std::slice::from_ref(&track),
-                        &knots,
-                        inp.t_s,
-                        inp.hull_radius_m,
-                    );
-                    if mm < c * 0.8 {
-                        continue;
-                    }
-                    if !curvature_ok(&knots, a.mean_curvature_max_per_m) {
-                        continue;
-                    }
-                    if let Some(pred) = predictor
-                        && !self.covered(inp, pred, strategy, &knots)
-                    {
-                        continue;
-                    }
-                    self.offset = lat.amp;
-                    let mode = AvoidanceMode {
-                        clearance_m: c,
-                        speed_mps: v,
-                        accel_limit_mps2: self.a_bus,
-                    };
-                    let (knots, status, fell_back) =
-                        self.smooth(knots, &mode, &track, inp.t_s, inp.hull_radius_m);
-                    let predicted = self.predict(predictor, &knots);
-                    return Plan {
-                        knots,
-                        kind: PlanKind::Avoid,
-                        mode,
-                        threat: Some(track.id),
-                        time_to_conflict_s: ttc,
-                        predicted,
-                        candidates,
-                        smoother: status,
-                        smoother_fell_back: fell_back,
-                    };
+        threat
+    }
+
+    /// No threat: follow the route, letting an earlier avoidance's offset decay.
+    fn patrol(&mut self, nominal: Vec<Knot>, predictor: Option<&dyn PowerPredictor>) -> Plan {
+        self.offset = self.offset_decay(1.0 / self.cfg.replan_hz);
+        let predicted = self.predict(predictor, &nominal);
+        Plan {
+            knots: nominal,
+            kind: PlanKind::Patrol,
+            mode: AvoidanceMode {
+                clearance_m: 0.0,
+                speed_mps: self.cfg.cruise_speed_mps,
+                accel_limit_mps2: self.a_normal,
+            },
+            threat: None,
+            time_to_conflict_s: f64::INFINITY,
+            predicted,
+            candidates: 0,
+            smoother: None,
+            smoother_fell_back: false,
+        }
+    }
+
+    /// The AEPS case's candidates, most aggressive first: the first whose margin,
+    /// curvature and predicted power are covered, smoothed; None when none is.
+    fn aeps_avoidance<S: EnergyStrategy + ?Sized>(
+        &mut self,
+        inp: &PlanInput<'_>,
+        nominal: &[Knot],
+        track: &ObstacleTrack,
+        ttc: f64,
+        predictor: Option<&dyn PowerPredictor>,
+        strategy: &S,
+        candidates: &mut u32,
+    ) -> Option<Plan> {
+        let a = self.cfg.aeps;
+        for ci in (0..a.clearance_steps).rev() {
+            let c = lerp(a.clearance_min_m, a.clearance_max_m, ci, a.clearance_steps);
+            for si in (0..a.speed_steps).rev() {
+                let v = lerp(a.speed_min_mps, a.speed_max_mps, si, a.speed_steps);
+                *candidates += 1;
+                let (lat, side) = self.lateral_for(inp, nominal, track, ttc, c, self.a_bus, v);
+                self.side = side;
+                let knots = self.build(inp, v, self.a_bus, Some(&lat));
+                let mm = threats::min_margin(
+                    std::slice::from_ref(track),
+                    &knots,
+                    inp.t_s,
+                    inp.hull_radius_m,
+                );
+                if mm < c * 0.8 {
+                    continue;
                 }
+                if !curvature_ok(&knots, a.mean_curvature_max_per_m) {
+                    continue;
+                }
+                if let Some(pred) = predictor
+                    && !self.covered(inp, pred, strategy, &knots)
+                {
+                    continue;
+                }
+                self.offset = lat.amp;
+                let mode = AvoidanceMode {
+                    clearance_m: c,
+                    speed_mps: v,
+                    accel_limit_mps2: self.a_bus,
+                };
+                let (knots, status, fell_back) =
+                    self.smooth(knots, &mode, track, inp.t_s, inp.hull_radius_m);
+                let predicted = self.predict(predictor, &knots);
+                return Some(Plan {
+                    knots,
+                    kind: PlanKind::Avoid,
+                    mode,
+                    threat: Some(track.id),
+                    time_to_conflict_s: ttc,
+                    predicted,
+                    candidates: *candidates,
+                    smoother: status,
+                    smoother_fell_back: fell_back,
+                });
             }
         }
+        None
+    }
+
+    /// The fixed normal mode (the normal case, and AEPS when nothing is covered),
+    /// smoothed; the safe stop when the smoother fails and the geometric plan is
+    /// predicted to hit.
+    fn fixed_avoidance(
+        &mut self,
+        inp: &PlanInput<'_>,
+        nominal: &[Knot],
+        track: &ObstacleTrack,
+        ttc: f64,
+        predictor: Option<&dyn PowerPredictor>,
+        candidates: u32,
+    ) -> Plan {
         let mode = self.normal_mode();
         let (lat, side) = self.lateral_for(
             inp,
-            &nominal,
-            &track,
+            nominal,
+            track,
             ttc,
             mode.clearance_m,
             mode.accel_limit_mps2,
@@ -911,15 +608,15 @@ impl Planner {
         self.offset = lat.amp;
         let knots = self.build(inp, mode.speed_mps, mode.accel_limit_mps2, Some(&lat));
         let (mut knots, status, fell_back) =
-            self.smooth(knots, &mode, &track, inp.t_s, inp.hull_radius_m);
+            self.smooth(knots, &mode, track, inp.t_s, inp.hull_radius_m);
         let mut kind = if self.case == Case::Aeps {
             PlanKind::AvoidFallback
         } else {
             PlanKind::Avoid
         };
         if status != Some(SmootherStatus::Solved)
-            && Self::min_margin(
-                std::slice::from_ref(&track),
+            && threats::min_margin(
+                std::slice::from_ref(track),
                 &knots,
                 inp.t_s,
                 inp.hull_radius_m,
@@ -1033,87 +730,4 @@ fn curvature_ok(knots: &[Knot], max_mean: f64) -> bool {
         }
     }
     n == 0 || s / f64::from(n) <= max_mean
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn reference(f: impl Fn(f64) -> Vec3, n: usize, dt: f64) -> Vec<Knot> {
-        (0..n)
-            .map(|k| {
-                let t = k as f64 * dt;
-                let (p, pm, pp) = (f(t), f(t - dt), f(t + dt));
-                Knot {
-                    t_s: t,
-                    position: p,
-                    velocity: (pp - pm) / (2.0 * dt),
-                    acceleration: (pp - p * 2.0 + pm) / (dt * dt),
-                }
-            })
-            .collect()
-    }
-
-    #[test]
-    fn govern_follows_a_feasible_plan_and_bounds_an_infeasible_one() {
-        // A sidestep of 2 m over 1.5 s at 5 m/s: peak lateral acceleration ~ 3.5 m/s^2.
-        let f = |t: f64| {
-            Vec3::new(
-                5.0 * t,
-                2.0 * (1.0 - (std::f64::consts::PI * t / 1.5).cos()) * 0.5,
-                10.0,
-            )
-        };
-        let r = reference(f, 40, 0.1);
-        let mut g = r.clone();
-        govern(&mut g, 10.0, r[0].acceleration);
-        let worst = r
-            .iter()
-            .zip(&g)
-            .map(|(a, b)| a.position.distance(b.position))
-            .fold(0.0, f64::max);
-        println!("feasible: worst deviation {worst:.4} m");
-        assert!(
-            worst < 0.05,
-            "governed plan strays {worst} m from a feasible one"
-        );
-        // A right-angle corner at 5 m/s: the polyline asks for ~50 m/s^2 at the corner.
-        let corner = |t: f64| {
-            if t < 1.0 {
-                Vec3::new(5.0 * t, 0.0, 10.0)
-            } else {
-                Vec3::new(5.0, 5.0 * (t - 1.0), 10.0)
-            }
-        };
-        let mut c = reference(corner, 40, 0.1);
-        assert!(accel_excess(&c, 6.0) > 1.0);
-        govern(&mut c, 6.0, Vec3::ZERO);
-        assert!(accel_excess(&c, 6.0) < 1e-12);
-        let end = c.last().unwrap();
-        println!("corner: end {:?} vs {:?}", end.position, corner(3.9));
-        assert!(
-            end.position.distance(corner(3.9)) < 0.5,
-            "settles back onto the route"
-        );
-    }
-
-    #[test]
-    fn govern_starts_from_the_given_acceleration_within_the_limit() {
-        let f = |t: f64| Vec3::new(5.0 * t, 0.0, 10.0);
-        let mut g = reference(f, 20, 0.25);
-        let a0 = Vec3::new(0.0, 3.0, 0.0);
-        govern(&mut g, 6.0, a0);
-        assert_eq!(g[0].acceleration, a0);
-        assert_eq!(g[0].position, f(0.0));
-        // The reference ramps from a0 instead of stepping to the plan's (zero).
-        let mid = sample_trajectory(&g, 0.125).unwrap().acceleration;
-        assert!(mid.y > 0.5 && mid.y < 3.0, "{mid:?}");
-        let mut h = reference(f, 20, 0.25);
-        govern(&mut h, 6.0, Vec3::new(20.0, 0.0, 0.0));
-        assert!((h[0].acceleration.norm() - 6.0).abs() < 1e-12, "clamped");
-        assert!(accel_excess(&h, 6.0) < 1e-12);
-        let mut nan = reference(f, 20, 0.25);
-        govern(&mut nan, 6.0, Vec3::new(f64::NAN, 0.0, 0.0));
-        assert_eq!(nan[0].acceleration, Vec3::ZERO, "non-finite taken as zero");
-    }
 }
