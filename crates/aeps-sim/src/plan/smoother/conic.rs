@@ -143,22 +143,36 @@ impl Workspace {
 
     /// Fill P, q, A, b and the cones for `pb`.
     fn assemble(&mut self, pb: &SmootherProblem) {
-        let n = pb.n;
-        let dt = pb.dt;
-        let h = dt * dt;
-        let nv = NX * n;
+        let nv = NX * pb.n;
         // Positions are solved relative to the start, so the data (and Clarabel's
         // stopping tests) do not depend on where the world origin is.
-        let p0 = pb.start.position;
         self.start = [[0.0; 3], pb.start.acceleration.to_array()];
-        let v0 = pb.start.velocity.to_array();
         self.row_ptr.clear();
         self.row_ptr.push(0);
         self.row_col.clear();
         self.row_val.clear();
         self.row_const = 0.0;
         self.b.clear();
+        let zero = self.zero_cone_rows(pb);
+        let nonneg = self.nonneg_cone_rows(pb);
+        let soc4 = self.second_order_cone_rows(pb);
+        self.layout = ConeLayout { zero, nonneg, soc4 };
+        self.cones.clear();
+        self.cones.push(ZeroConeT(zero));
+        if nonneg > 0 {
+            self.cones.push(NonnegativeConeT(nonneg));
+        }
+        self.cones.extend((0..soc4).map(|_| SecondOrderConeT(4)));
+        self.transpose_a(nv);
+        self.objective(pb);
+    }
 
+    /// The zero-cone rows (dynamics, hard terminal states); returns their count.
+    fn zero_cone_rows(&mut self, pb: &SmootherProblem) -> usize {
+        let (n, dt) = (pb.n, pb.dt);
+        let h = dt * dt;
+        let p0 = pb.start.position;
+        let v0 = pb.start.velocity.to_array();
         // Zero cone. The dynamics with the velocity eliminated: the first interval
         // `p[1] - dt^2 a[1]/6 = p[0] + dt v[0] + dt^2 a[0]/3`, then the cubic-spline
         // relations `p[k+1] - 2 p[k] + p[k-1] = dt^2 (a[k-1] + 4 a[k] + a[k+1]) / 6`.
@@ -202,8 +216,15 @@ impl Workspace {
                 self.end_row(-ac);
             }
         }
-        let zero = self.b.len();
+        self.b.len()
+    }
 
+    /// The nonnegative-cone rows (half-spaces, minimum speed, altitude bounds);
+    /// returns their count.
+    fn nonneg_cone_rows(&mut self, pb: &SmootherProblem) -> usize {
+        let (n, dt) = (pb.n, pb.dt);
+        let p0 = pb.start.position;
+        let zero = self.b.len();
         // Nonnegative cone.
         for hs in &pb.half_spaces {
             let nn = hs.normal.to_array();
@@ -237,8 +258,13 @@ impl Workspace {
                 self.end_row(z - p0.z);
             }
         }
-        let nonneg = self.b.len() - zero;
+        self.b.len() - zero
+    }
 
+    /// The second-order-cone rows (acceleration and speed cones); returns the
+    /// number of cones.
+    fn second_order_cone_rows(&mut self, pb: &SmootherProblem) -> usize {
+        let (n, dt) = (pb.n, pb.dt);
         // Second-order cones: s = (a_max, a - c) and dt (v_max, v).
         let mut soc4 = 0;
         if let Some(lim) = &pb.accel_limit {
@@ -262,14 +288,11 @@ impl Workspace {
                 soc4 += 1;
             }
         }
-        self.layout = ConeLayout { zero, nonneg, soc4 };
-        self.cones.clear();
-        self.cones.push(ZeroConeT(zero));
-        if nonneg > 0 {
-            self.cones.push(NonnegativeConeT(nonneg));
-        }
-        self.cones.extend((0..soc4).map(|_| SecondOrderConeT(4)));
+        soc4
+    }
 
+    /// A in compressed columns from its rows.
+    fn transpose_a(&mut self, nv: usize) {
         // Transpose A (CSR -> CSC) by counting sort; rows stay sorted per column.
         let m = self.b.len();
         self.a_colptr.clear();
@@ -296,7 +319,14 @@ impl Workspace {
                 self.next[c] += 1;
             }
         }
+    }
 
+    /// The objective: P (upper triangle, compressed columns) and q.
+    fn objective(&mut self, pb: &SmootherProblem) {
+        let (n, dt) = (pb.n, pb.dt);
+        let h = dt * dt;
+        let nv = NX * n;
+        let p0 = pb.start.position;
         // P = 2 x Hessian of J (upper triangle) and q. Every diagonal entry and the
         // terminal-velocity block are kept, zero or not, so the pattern of P depends
         // on N alone.

@@ -334,39 +334,6 @@ impl SmootherProblemBuilder {
         let cfg = &self.config;
         cfg.check()?;
         let n = cfg.knots;
-        let finite = |what: &str, v: Vec3| {
-            if v.is_finite() {
-                Ok(())
-            } else {
-                Err(Error::NonFinite {
-                    what: what.to_string(),
-                })
-            }
-        };
-        let in_range = |what: String, knot: usize| {
-            if (1..=n).contains(&knot) {
-                Ok(())
-            } else {
-                Err(Error::KnotOutOfRange {
-                    what,
-                    knot,
-                    last: n,
-                })
-            }
-        };
-        let positive = |what: String, v: f64| {
-            if !v.is_finite() {
-                Err(Error::NonFinite { what })
-            } else if v <= 0.0 {
-                Err(Error::InvalidValue {
-                    what,
-                    requirement: "> 0",
-                    value: v,
-                })
-            } else {
-                Ok(())
-            }
-        };
         let s = &self.start;
         if !s.t_s.is_finite() {
             return Err(Error::NonFinite {
@@ -376,108 +343,18 @@ impl SmootherProblemBuilder {
         finite("start position", s.position)?;
         finite("start velocity", s.velocity)?;
         finite("start acceleration", s.acceleration)?;
-
-        let accel_limit = match self.accel {
-            AccelLimit::None => None,
-            AccelLimit::Uniform(a) => {
-                positive("acceleration limit".into(), a)?;
-                Some(vec![a; n + 1])
-            }
-            AccelLimit::PerKnot(v) => {
-                if v.len() != n + 1 {
-                    return Err(Error::LengthMismatch {
-                        what: "per-knot acceleration limits",
-                        expected: n + 1,
-                        got: v.len(),
-                    });
-                }
-                for (k, &a) in v.iter().enumerate() {
-                    positive(format!("acceleration limit at knot {k}"), a)?;
-                }
-                Some(v)
-            }
-        };
+        let accel_limit = checked_accel_limit(self.accel, n)?;
         finite("acceleration cone centre", self.accel_center)?;
         if let Some(v) = self.max_speed {
             positive("maximum speed".into(), v)?;
         }
-        let min_speed = match self.min_speed {
-            None => None,
-            Some(ms) => {
-                finite("minimum-speed direction", ms.direction)?;
-                if !ms.speed_mps.is_finite() {
-                    return Err(Error::NonFinite {
-                        what: "minimum speed".into(),
-                    });
-                }
-                in_range("minimum-speed bound".into(), ms.from_knot)?;
-                let direction = ms.direction.normalized().ok_or(Error::InvalidValue {
-                    what: "minimum-speed direction norm".into(),
-                    requirement: "> 0",
-                    value: ms.direction.norm(),
-                })?;
-                Some(MinSpeedAlong { direction, ..ms })
-            }
-        };
-        let mut half_spaces = Vec::with_capacity(self.half_spaces.len());
-        for (i, h) in self.half_spaces.iter().enumerate() {
-            in_range(format!("half-space {i}"), h.knot)?;
-            finite(&format!("half-space {i} normal"), h.normal)?;
-            if !h.offset_m.is_finite() {
-                return Err(Error::NonFinite {
-                    what: format!("half-space {i} offset"),
-                });
-            }
-            let norm = h.normal.norm();
-            if norm <= 0.0 || !norm.is_finite() {
-                return Err(Error::InvalidValue {
-                    what: format!("half-space {i} normal norm"),
-                    requirement: "> 0",
-                    value: norm,
-                });
-            }
-            half_spaces.push(HalfSpace {
-                knot: h.knot,
-                normal: h.normal / norm,
-                offset_m: h.offset_m / norm,
-            });
-        }
-        half_spaces.sort_by_key(|h| h.knot);
-        for (what, z) in [
-            ("minimum altitude", self.z_min),
-            ("maximum altitude", self.z_max),
-        ] {
-            if let Some(z) = z
-                && !z.is_finite()
-            {
-                return Err(Error::NonFinite { what: what.into() });
-            }
-        }
-        if let (Some(lo), Some(hi)) = (self.z_min, self.z_max)
-            && lo > hi
-        {
-            return Err(Error::InvalidValue {
-                what: format!("maximum altitude (minimum is {lo} m)"),
-                requirement: ">= the minimum altitude",
-                value: hi,
-            });
-        }
-        for (i, w) in self.waypoints.iter().enumerate() {
-            in_range(format!("waypoint {i}"), w.knot)?;
-            finite(&format!("waypoint {i} position"), w.position)?;
-            if !w.weight.is_finite() {
-                return Err(Error::NonFinite {
-                    what: format!("waypoint {i} weight"),
-                });
-            }
-            if w.weight < 0.0 {
-                return Err(Error::InvalidValue {
-                    what: format!("waypoint {i} weight"),
-                    requirement: ">= 0",
-                    value: w.weight,
-                });
-            }
-        }
+        let min_speed = self
+            .min_speed
+            .map(|ms| checked_min_speed(ms, n))
+            .transpose()?;
+        let half_spaces = checked_half_spaces(&self.half_spaces, n)?;
+        check_altitudes(self.z_min, self.z_max)?;
+        check_waypoints(&self.waypoints, n)?;
         if let Some(v) = self.terminal_velocity_target {
             finite("terminal velocity target", v)?;
         }
@@ -511,4 +388,148 @@ impl SmootherProblemBuilder {
             terminal_acceleration: self.terminal_acceleration,
         })
     }
+}
+
+fn finite(what: &str, v: Vec3) -> Result<(), Error> {
+    if v.is_finite() {
+        Ok(())
+    } else {
+        Err(Error::NonFinite { what: what.into() })
+    }
+}
+
+fn in_range(what: String, knot: usize, n: usize) -> Result<(), Error> {
+    if (1..=n).contains(&knot) {
+        Ok(())
+    } else {
+        Err(Error::KnotOutOfRange {
+            what,
+            knot,
+            last: n,
+        })
+    }
+}
+
+fn positive(what: String, v: f64) -> Result<(), Error> {
+    if !v.is_finite() {
+        Err(Error::NonFinite { what })
+    } else if v <= 0.0 {
+        Err(Error::InvalidValue {
+            what,
+            requirement: "> 0",
+            value: v,
+        })
+    } else {
+        Ok(())
+    }
+}
+
+/// The acceleration bound per knot (index 0 unused), if any.
+fn checked_accel_limit(accel: AccelLimit, n: usize) -> Result<Option<Vec<f64>>, Error> {
+    Ok(match accel {
+        AccelLimit::None => None,
+        AccelLimit::Uniform(a) => {
+            positive("acceleration limit".into(), a)?;
+            Some(vec![a; n + 1])
+        }
+        AccelLimit::PerKnot(v) => {
+            if v.len() != n + 1 {
+                return Err(Error::LengthMismatch {
+                    what: "per-knot acceleration limits",
+                    expected: n + 1,
+                    got: v.len(),
+                });
+            }
+            for (k, &a) in v.iter().enumerate() {
+                positive(format!("acceleration limit at knot {k}"), a)?;
+            }
+            Some(v)
+        }
+    })
+}
+
+/// The minimum-speed bound with its direction normalized.
+fn checked_min_speed(ms: MinSpeedAlong, n: usize) -> Result<MinSpeedAlong, Error> {
+    finite("minimum-speed direction", ms.direction)?;
+    if !ms.speed_mps.is_finite() {
+        return Err(Error::NonFinite {
+            what: "minimum speed".into(),
+        });
+    }
+    in_range("minimum-speed bound".into(), ms.from_knot, n)?;
+    let direction = ms.direction.normalized().ok_or(Error::InvalidValue {
+        what: "minimum-speed direction norm".into(),
+        requirement: "> 0",
+        value: ms.direction.norm(),
+    })?;
+    Ok(MinSpeedAlong { direction, ..ms })
+}
+
+/// The half-spaces normalized (unit normals) and sorted by knot.
+fn checked_half_spaces(given: &[HalfSpace], n: usize) -> Result<Vec<HalfSpace>, Error> {
+    let mut half_spaces = Vec::with_capacity(given.len());
+    for (i, h) in given.iter().enumerate() {
+        in_range(format!("half-space {i}"), h.knot, n)?;
+        finite(&format!("half-space {i} normal"), h.normal)?;
+        if !h.offset_m.is_finite() {
+            return Err(Error::NonFinite {
+                what: format!("half-space {i} offset"),
+            });
+        }
+        let norm = h.normal.norm();
+        if norm <= 0.0 || !norm.is_finite() {
+            return Err(Error::InvalidValue {
+                what: format!("half-space {i} normal norm"),
+                requirement: "> 0",
+                value: norm,
+            });
+        }
+        half_spaces.push(HalfSpace {
+            knot: h.knot,
+            normal: h.normal / norm,
+            offset_m: h.offset_m / norm,
+        });
+    }
+    half_spaces.sort_by_key(|h| h.knot);
+    Ok(half_spaces)
+}
+
+fn check_altitudes(z_min: Option<f64>, z_max: Option<f64>) -> Result<(), Error> {
+    for (what, z) in [("minimum altitude", z_min), ("maximum altitude", z_max)] {
+        if let Some(z) = z
+            && !z.is_finite()
+        {
+            return Err(Error::NonFinite { what: what.into() });
+        }
+    }
+    if let (Some(lo), Some(hi)) = (z_min, z_max)
+        && lo > hi
+    {
+        return Err(Error::InvalidValue {
+            what: format!("maximum altitude (minimum is {lo} m)"),
+            requirement: ">= the minimum altitude",
+            value: hi,
+        });
+    }
+    Ok(())
+}
+
+fn check_waypoints(waypoints: &[Waypoint], n: usize) -> Result<(), Error> {
+    for (i, w) in waypoints.iter().enumerate() {
+        in_range(format!("waypoint {i}"), w.knot, n)?;
+        finite(&format!("waypoint {i} position"), w.position)?;
+        if !w.weight.is_finite() {
+            return Err(Error::NonFinite {
+                what: format!("waypoint {i} weight"),
+            });
+        }
+        if w.weight < 0.0 {
+            return Err(Error::InvalidValue {
+                what: format!("waypoint {i} weight"),
+                requirement: ">= 0",
+                value: w.weight,
+            });
+        }
+    }
+    Ok(())
 }
