@@ -1,0 +1,387 @@
+//! The parameters of a generated world ([`WorldConfig`]), their documented defaults
+//! and their bounds ([`WorldConfig::validate`]).
+
+use crate::Error;
+use serde::{Deserialize, Serialize};
+
+/// Most obstacles (buildings + vehicles + falling objects + other UAVs) a world may hold.
+pub const MAX_OBSTACLES: usize = 5000;
+
+/// Parameters of a generated world.
+///
+/// The community is a square grid of blocks (`block_m`) and streets (`street_width_m`)
+/// centred on the origin, as large as fits in `size_m`; buildings stand in the blocks,
+/// never on the streets.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct WorldConfig {
+    /// Side of the square community (m). Default 300.
+    pub size_m: f64,
+    /// Side of a square block between streets (m). Default 50.
+    pub block_m: f64,
+    /// Width of a street (m); the route follows the centerlines. Default 14.
+    pub street_width_m: f64,
+    /// Gap between a building and its lot edge (m): buildings stand at least this far
+    /// from the street and twice this from each other. Default 2.
+    pub setback_m: f64,
+    /// Lowest building (m). Default 8.
+    pub building_height_min_m: f64,
+    /// Highest building (m). Default 40.
+    pub building_height_max_m: f64,
+    /// Buildings per block, one per lot of a near-square grid of lots. Default 4.
+    pub buildings_per_block: u32,
+    /// Vehicles driving the streets. Default 6.
+    pub vehicle_count: u32,
+    /// Slowest vehicle (m/s). Default 4.
+    pub vehicle_speed_min_mps: f64,
+    /// Fastest vehicle (m/s). Default 12.
+    pub vehicle_speed_max_mps: f64,
+    /// Vehicle size, length x width x height (m). Default [4.5, 1.8, 1.5].
+    pub vehicle_size_m: [f64; 3],
+    /// Falling objects (dustbins, flower pots, boxes) parked above the route.
+    /// Default 4.
+    pub falling_object_count: u32,
+    /// Smallest falling object, x y z (m). Default [0.4, 0.4, 0.4].
+    pub falling_object_size_min_m: [f64; 3],
+    /// Largest falling object, x y z (m); a dustbin is 0.6 x 0.6 x 0.9. Default
+    /// [0.8, 0.8, 1.0].
+    pub falling_object_size_max_m: [f64; 3],
+    /// Mass of a falling object (kg). Default 10.
+    pub falling_object_mass_kg: f64,
+    /// Lowest parking height of a falling object above the route (m). Default 3.
+    pub falling_object_height_above_route_min_m: f64,
+    /// Highest parking height of a falling object above the route (m). Default 10.
+    pub falling_object_height_above_route_max_m: f64,
+    /// Largest sideways offset of a parked falling object from the route (m); on
+    /// release it is pushed towards the route so that it crosses the route at patrol
+    /// altitude. Default 3.
+    pub falling_object_lateral_offset_max_m: f64,
+    /// Shortest release distance (m): a falling object drops when a UAV comes this
+    /// close to its release point (the route point below it). Default 6.
+    pub release_distance_min_m: f64,
+    /// Longest release distance (m). Default 14.
+    pub release_distance_max_m: f64,
+    /// Other UAVs flying the streets at patrol altitude. Default 3.
+    pub uav_count: u32,
+    /// Slowest other UAV (m/s). Default 3.
+    pub uav_speed_min_mps: f64,
+    /// Fastest other UAV (m/s). Default 8.
+    pub uav_speed_max_mps: f64,
+    /// Other-UAV hull size, x y z (m). Default [0.6, 0.6, 0.25].
+    pub uav_size_m: [f64; 3],
+    /// Largest altitude offset of another UAV from the route altitude (m). Default 1.
+    pub uav_altitude_offset_max_m: f64,
+    /// Largest sideways offset of another UAV from the street centerline (m).
+    /// Default 1.5.
+    pub uav_lateral_offset_max_m: f64,
+    /// Patrol speed used to schedule encounters (m/s). Default 5.
+    pub nominal_speed_mps: f64,
+    /// Time at which the ego UAV is expected to leave the route start (s): added to
+    /// every encounter time. Default 0.
+    pub encounter_time_offset_s: f64,
+    /// Largest random shift of an encounter time from the nominal arrival (s).
+    /// Default 2.
+    pub encounter_time_jitter_s: f64,
+    /// No encounter is scheduled before this arc length of the route (m). Default 30.
+    pub encounter_start_arc_m: f64,
+    /// Gravitational acceleration (m/s^2), along -z. Default 9.81.
+    pub gravity_mps2: f64,
+    /// Rapier substeps per physics step (its `num_solver_iterations`). Default 4.
+    pub physics_substeps: u32,
+}
+
+impl Default for WorldConfig {
+    fn default() -> Self {
+        Self {
+            size_m: 300.0,
+            block_m: 50.0,
+            street_width_m: 14.0,
+            setback_m: 2.0,
+            building_height_min_m: 8.0,
+            building_height_max_m: 40.0,
+            buildings_per_block: 4,
+            vehicle_count: 6,
+            vehicle_speed_min_mps: 4.0,
+            vehicle_speed_max_mps: 12.0,
+            vehicle_size_m: [4.5, 1.8, 1.5],
+            falling_object_count: 4,
+            falling_object_size_min_m: [0.4, 0.4, 0.4],
+            falling_object_size_max_m: [0.8, 0.8, 1.0],
+            falling_object_mass_kg: 10.0,
+            falling_object_height_above_route_min_m: 3.0,
+            falling_object_height_above_route_max_m: 10.0,
+            falling_object_lateral_offset_max_m: 3.0,
+            release_distance_min_m: 6.0,
+            release_distance_max_m: 14.0,
+            uav_count: 3,
+            uav_speed_min_mps: 3.0,
+            uav_speed_max_mps: 8.0,
+            uav_size_m: [0.6, 0.6, 0.25],
+            uav_altitude_offset_max_m: 1.0,
+            uav_lateral_offset_max_m: 1.5,
+            nominal_speed_mps: 5.0,
+            encounter_time_offset_s: 0.0,
+            encounter_time_jitter_s: 2.0,
+            encounter_start_arc_m: 30.0,
+            gravity_mps2: 9.81,
+            physics_substeps: 4,
+        }
+    }
+}
+
+fn check(field: &'static str, v: f64, lo: f64, hi: f64, unit: &str) -> Result<(), Error> {
+    if v >= lo && v <= hi {
+        Ok(())
+    } else {
+        Err(Error::config(
+            "world",
+            field,
+            format!("must be in [{lo}, {hi}] {unit}, got {v}"),
+        ))
+    }
+}
+
+fn check_min_max(
+    min_field: &'static str,
+    max_field: &'static str,
+    min: f64,
+    max: f64,
+    lo: f64,
+    hi: f64,
+    unit: &str,
+) -> Result<(), Error> {
+    check(min_field, min, lo, hi, unit)?;
+    check(max_field, max, lo, hi, unit)?;
+    if max < min {
+        return Err(Error::config(
+            "world",
+            max_field,
+            format!("must be >= {min_field} = {min}, got {max}"),
+        ));
+    }
+    Ok(())
+}
+
+pub(super) fn lot_grid(buildings_per_block: u32) -> (u32, u32) {
+    if buildings_per_block == 0 {
+        return (0, 0);
+    }
+    let cols = f64::from(buildings_per_block).sqrt().ceil() as u32;
+    let rows = buildings_per_block.div_ceil(cols);
+    (cols, rows)
+}
+
+impl WorldConfig {
+    /// The default community with no obstacles at all (only ground): a base for
+    /// tests and scripted scenes.
+    #[must_use]
+    pub fn empty() -> Self {
+        Self {
+            buildings_per_block: 0,
+            vehicle_count: 0,
+            falling_object_count: 0,
+            uav_count: 0,
+            ..Self::default()
+        }
+    }
+
+    /// Checks every field against its physical and resource bounds, before anything
+    /// is allocated.
+    ///
+    /// # Errors
+    /// [`Error::Config`] naming the first offending field.
+    pub fn validate(&self) -> Result<(), Error> {
+        check("size_m", self.size_m, 20.0, 5000.0, "m")?;
+        check("block_m", self.block_m, 5.0, 1000.0, "m")?;
+        check("street_width_m", self.street_width_m, 3.0, 200.0, "m")?;
+        if self.size_m < self.block_m + 2.0 * self.street_width_m {
+            return Err(Error::config(
+                "world",
+                "size_m",
+                format!(
+                    "must hold at least one block and its streets, {} m, got {}",
+                    self.block_m + 2.0 * self.street_width_m,
+                    self.size_m
+                ),
+            ));
+        }
+        check("setback_m", self.setback_m, 0.0, 100.0, "m")?;
+        check_min_max(
+            "building_height_min_m",
+            "building_height_max_m",
+            self.building_height_min_m,
+            self.building_height_max_m,
+            1.0,
+            1000.0,
+            "m",
+        )?;
+        check(
+            "buildings_per_block",
+            f64::from(self.buildings_per_block),
+            0.0,
+            400.0,
+            "",
+        )?;
+        let (cols, rows) = lot_grid(self.buildings_per_block);
+        if cols > 0 {
+            let lot = self.block_m / f64::from(cols.max(rows));
+            if lot - 2.0 * self.setback_m < 1.0 {
+                return Err(Error::config(
+                    "world",
+                    "buildings_per_block",
+                    format!(
+                        "leaves lots of {lot:.2} m, too small for a building with setback_m = {}, got {}",
+                        self.setback_m, self.buildings_per_block
+                    ),
+                ));
+            }
+        }
+        for (field, count) in [
+            ("vehicle_count", self.vehicle_count),
+            ("falling_object_count", self.falling_object_count),
+            ("uav_count", self.uav_count),
+        ] {
+            check(field, f64::from(count), 0.0, MAX_OBSTACLES as f64, "")?;
+        }
+        let pitch = self.block_m + self.street_width_m;
+        let blocks = ((self.size_m - self.street_width_m) / pitch)
+            .floor()
+            .max(1.0);
+        let total = blocks * blocks * f64::from(self.buildings_per_block)
+            + f64::from(self.vehicle_count)
+            + f64::from(self.falling_object_count)
+            + f64::from(self.uav_count);
+        if total > MAX_OBSTACLES as f64 {
+            return Err(Error::config(
+                "world",
+                "buildings_per_block",
+                format!(
+                    "gives {total} obstacles ({blocks}^2 blocks x {} buildings + movers), more than {MAX_OBSTACLES}",
+                    self.buildings_per_block
+                ),
+            ));
+        }
+        check_min_max(
+            "vehicle_speed_min_mps",
+            "vehicle_speed_max_mps",
+            self.vehicle_speed_min_mps,
+            self.vehicle_speed_max_mps,
+            0.0,
+            70.0,
+            "m/s",
+        )?;
+        for v in self.vehicle_size_m {
+            check("vehicle_size_m", v, 0.05, 30.0, "m")?;
+        }
+        for (lo, hi) in self
+            .falling_object_size_min_m
+            .iter()
+            .zip(&self.falling_object_size_max_m)
+        {
+            check_min_max(
+                "falling_object_size_min_m",
+                "falling_object_size_max_m",
+                *lo,
+                *hi,
+                0.05,
+                10.0,
+                "m",
+            )?;
+        }
+        check(
+            "falling_object_mass_kg",
+            self.falling_object_mass_kg,
+            1e-3,
+            1e4,
+            "kg",
+        )?;
+        check_min_max(
+            "falling_object_height_above_route_min_m",
+            "falling_object_height_above_route_max_m",
+            self.falling_object_height_above_route_min_m,
+            self.falling_object_height_above_route_max_m,
+            0.0,
+            500.0,
+            "m",
+        )?;
+        check(
+            "falling_object_lateral_offset_max_m",
+            self.falling_object_lateral_offset_max_m,
+            0.0,
+            100.0,
+            "m",
+        )?;
+        check_min_max(
+            "release_distance_min_m",
+            "release_distance_max_m",
+            self.release_distance_min_m,
+            self.release_distance_max_m,
+            0.0,
+            1000.0,
+            "m",
+        )?;
+        check_min_max(
+            "uav_speed_min_mps",
+            "uav_speed_max_mps",
+            self.uav_speed_min_mps,
+            self.uav_speed_max_mps,
+            0.0,
+            70.0,
+            "m/s",
+        )?;
+        for v in self.uav_size_m {
+            check("uav_size_m", v, 0.05, 10.0, "m")?;
+        }
+        check(
+            "uav_altitude_offset_max_m",
+            self.uav_altitude_offset_max_m,
+            0.0,
+            100.0,
+            "m",
+        )?;
+        check(
+            "uav_lateral_offset_max_m",
+            self.uav_lateral_offset_max_m,
+            0.0,
+            100.0,
+            "m",
+        )?;
+        check(
+            "nominal_speed_mps",
+            self.nominal_speed_mps,
+            0.1,
+            100.0,
+            "m/s",
+        )?;
+        check(
+            "encounter_time_offset_s",
+            self.encounter_time_offset_s,
+            0.0,
+            1e5,
+            "s",
+        )?;
+        check(
+            "encounter_time_jitter_s",
+            self.encounter_time_jitter_s,
+            0.0,
+            1e4,
+            "s",
+        )?;
+        check(
+            "encounter_start_arc_m",
+            self.encounter_start_arc_m,
+            0.0,
+            1e5,
+            "m",
+        )?;
+        check("gravity_mps2", self.gravity_mps2, 0.0, 100.0, "m/s^2")?;
+        check(
+            "physics_substeps",
+            f64::from(self.physics_substeps),
+            1.0,
+            64.0,
+            "",
+        )?;
+        Ok(())
+    }
+}

@@ -1,0 +1,113 @@
+//! Contacts: what a UAV touches, as rapier reports it (collision events of a step and
+//! active contact pairs), and the collider tags that name the touched thing.
+
+use super::{UavHandle, World, WorldEvent};
+use crate::Error;
+use rapier3d::prelude::*;
+use std::sync::Mutex;
+
+/// What a UAV touched.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ContactTarget {
+    /// The ground plane.
+    Ground,
+    /// An obstacle, by id.
+    Obstacle(u32),
+    /// Another UAV inserted with [`World::insert_uav`].
+    Uav(UavHandle),
+}
+
+/// Collects rapier's collision events during a step.
+#[derive(Default)]
+pub(super) struct EventSink {
+    pub(super) events: Mutex<Vec<CollisionEvent>>,
+}
+
+impl EventHandler for EventSink {
+    fn handle_collision_event(
+        &self,
+        _bodies: &RigidBodySet,
+        _colliders: &ColliderSet,
+        event: CollisionEvent,
+        _contact_pair: Option<&ContactPair>,
+    ) {
+        if let Ok(mut v) = self.events.lock() {
+            v.push(event);
+        }
+    }
+
+    fn handle_contact_force_event(
+        &self,
+        _dt: Real,
+        _bodies: &RigidBodySet,
+        _colliders: &ColliderSet,
+        _contact_pair: &ContactPair,
+        _total_force_magnitude: Real,
+    ) {
+    }
+
+    fn handle_soft_body_tear_event(&self, _soft_bodies: &SoftBodySet, _event: &SoftBodyTearEvent) {}
+}
+
+// Collider user-data tags: kind in the high 64 bits, index in the low.
+pub(super) const TAG_GROUND: u128 = 1 << 64;
+pub(super) const TAG_OBSTACLE: u128 = 2 << 64;
+pub(super) const TAG_UAV: u128 = 3 << 64;
+
+pub(super) fn decode_tag(tag: u128) -> Option<ContactTarget> {
+    let index = (tag & u128::from(u64::MAX)) as u64;
+    match tag >> 64 {
+        1 => Some(ContactTarget::Ground),
+        2 => Some(ContactTarget::Obstacle(index as u32)),
+        3 => Some(ContactTarget::Uav(UavHandle(index as usize))),
+        _ => None,
+    }
+}
+
+impl World {
+    /// Whether rapier holds an active contact between the UAV and anything, after the
+    /// last step.
+    ///
+    /// # Errors
+    /// [`Error::UnknownUav`].
+    pub fn uav_in_contact(&self, h: UavHandle) -> Result<bool, Error> {
+        let collider = self.uav(h)?.collider;
+        Ok(self
+            .physics
+            .narrow_phase
+            .contact_pairs_with(collider)
+            .any(|p| p.has_any_active_contact()))
+    }
+
+    pub(super) fn collect_contact_events(&mut self) {
+        let mut raw = match self.sink.events.lock() {
+            Ok(mut v) => std::mem::take(&mut *v),
+            Err(_) => return,
+        };
+        for e in raw.drain(..) {
+            let (h1, h2, started) = match e {
+                CollisionEvent::Started(a, b, _) => (a, b, true),
+                CollisionEvent::Stopped(a, b, _) => (a, b, false),
+            };
+            let tag = |h: ColliderHandle| {
+                self.physics
+                    .colliders
+                    .get(h)
+                    .and_then(|c| decode_tag(c.user_data))
+            };
+            for (me, other) in [(h1, h2), (h2, h1)] {
+                if let (Some(ContactTarget::Uav(uav)), Some(target)) = (tag(me), tag(other)) {
+                    self.events.push(if started {
+                        WorldEvent::ContactStarted { uav, target }
+                    } else {
+                        WorldEvent::ContactStopped { uav, target }
+                    });
+                }
+            }
+        }
+        if let Ok(mut v) = self.sink.events.lock() {
+            // Keep the buffer's capacity for the next step.
+            *v = raw;
+        }
+    }
+}

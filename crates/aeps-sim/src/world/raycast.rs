@@ -1,0 +1,218 @@
+//! Ray casting against the world: the fast caster over the static grid of buildings
+//! and the oriented boxes of the moving obstacles (kept in step with rapier after
+//! every motion), and rapier's query pipeline as its reference.
+
+use super::{World, f3, v3};
+use crate::world::ObstacleClass;
+use crate::world::contact::{ContactTarget, TAG_UAV, decode_tag};
+use crate::world::geometry::{OrientedBox, StaticBox, StaticScene, dot, sub};
+use rapier3d::prelude::*;
+
+/// Cell size of the static ray-casting grid (m).
+const STATIC_GRID_CELL_M: f64 = 8.0;
+
+/// A ray hit.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RayHit {
+    /// Distance along the (unit) ray (m).
+    pub distance_m: f64,
+    /// The obstacle hit, or `None` for the ground.
+    pub obstacle: Option<u32>,
+}
+
+/// Rotation matrix columns (the box's local axes in the world) of a unit quaternion.
+fn quat_axes(q: Rotation) -> [[f64; 3]; 3] {
+    let (x, y, z, w) = (
+        f64::from(q.x),
+        f64::from(q.y),
+        f64::from(q.z),
+        f64::from(q.w),
+    );
+    let n = (x * x + y * y + z * z + w * w).sqrt();
+    let (x, y, z, w) = if n > 0.0 {
+        (x / n, y / n, z / n, w / n)
+    } else {
+        (0.0, 0.0, 0.0, 1.0)
+    };
+    [
+        [
+            1.0 - 2.0 * (y * y + z * z),
+            2.0 * (x * y + w * z),
+            2.0 * (x * z - w * y),
+        ],
+        [
+            2.0 * (x * y - w * z),
+            1.0 - 2.0 * (x * x + z * z),
+            2.0 * (y * z + w * x),
+        ],
+        [
+            2.0 * (x * z + w * y),
+            2.0 * (y * z - w * x),
+            1.0 - 2.0 * (x * x + y * y),
+        ],
+    ]
+}
+
+impl World {
+    pub(super) fn rebuild_static_scene(&mut self) {
+        let boxes = self
+            .obstacles
+            .iter()
+            .filter(|o| o.class == ObstacleClass::Building)
+            .filter_map(|o| {
+                let co = self.physics.colliders.get(o.collider)?;
+                let h = co.shape().as_cuboid()?.half_extents;
+                let c = co.position().translation;
+                Some(StaticBox {
+                    min: f3(c - h),
+                    max: f3(c + h),
+                    id: o.id,
+                })
+            })
+            .collect();
+        self.static_scene = StaticScene::new(boxes, STATIC_GRID_CELL_M);
+    }
+
+    /// Copies the poses of the moving obstacles out of rapier.
+    pub(super) fn refresh_after_motion(&mut self) {
+        self.dynamic_boxes.clear();
+        for o in self.obstacles.iter().filter(|o| o.class.is_dynamic()) {
+            let Some(co) = self.physics.colliders.get(o.collider) else {
+                continue;
+            };
+            let Some(cuboid) = co.shape().as_cuboid() else {
+                continue;
+            };
+            let half = f3(cuboid.half_extents);
+            let pose = co.position();
+            self.dynamic_boxes.push(OrientedBox {
+                id: o.id,
+                center: f3(pose.translation),
+                axes: quat_axes(pose.rotation),
+                half,
+                radius: dot(half, half).sqrt(),
+            });
+        }
+    }
+
+    /// Casts a ray with the fast caster against everything but the inserted UAVs.
+    /// `dir` need not be unit length; `distance_m` is in metres along it. `None` if
+    /// nothing is hit within `max_range_m` or the input is unusable.
+    #[must_use]
+    pub fn cast_ray(&self, origin: [f64; 3], dir: [f64; 3], max_range_m: f64) -> Option<RayHit> {
+        self.cast_ray_impl(origin, dir, max_range_m, 0..self.dynamic_boxes.len())
+    }
+
+    /// The static buildings as axis-aligned boxes (for the lidar's scan set-up).
+    pub(crate) fn static_boxes(&self) -> &[StaticBox] {
+        &self.static_scene.boxes
+    }
+
+    /// The moving obstacles as oriented boxes, as of the last step.
+    pub(crate) fn dynamic_boxes(&self) -> &[OrientedBox] {
+        &self.dynamic_boxes
+    }
+
+    #[inline]
+    fn cast_ray_impl(
+        &self,
+        o: [f64; 3],
+        dir: [f64; 3],
+        max_range_m: f64,
+        candidates: impl Iterator<Item = usize>,
+    ) -> Option<RayHit> {
+        let n = dot(dir, dir).sqrt();
+        if !(n > 0.0 && n.is_finite() && max_range_m > 0.0 && o.iter().all(|c| c.is_finite())) {
+            return None;
+        }
+        let d = [dir[0] / n, dir[1] / n, dir[2] / n];
+        // The ground half-space is solid.
+        if o[2] <= 0.0 {
+            return Some(RayHit {
+                distance_m: 0.0,
+                obstacle: None,
+            });
+        }
+        let mut best: Option<RayHit> = None;
+        let mut t_max = max_range_m;
+        if d[2] < 0.0 {
+            let t = -o[2] / d[2];
+            if t <= t_max {
+                t_max = t;
+                best = Some(RayHit {
+                    distance_m: t,
+                    obstacle: None,
+                });
+            }
+        }
+        if let Some((t, id)) = self.static_scene.cast(o, d, t_max)
+            && (best.is_none() || t < t_max)
+        {
+            t_max = t;
+            best = Some(RayHit {
+                distance_m: t,
+                obstacle: Some(id),
+            });
+        }
+        for k in candidates {
+            let Some(b) = self.dynamic_boxes.get(k) else {
+                continue;
+            };
+            // Bounding-sphere rejection.
+            let v = sub(b.center, o);
+            let tc = dot(v, d);
+            if tc + b.radius < 0.0 || tc - b.radius > t_max {
+                continue;
+            }
+            if dot(v, v) - tc * tc > b.radius * b.radius {
+                continue;
+            }
+            if let Some(t) = b.cast(o, d, t_max)
+                && (best.is_none() || t < t_max)
+            {
+                t_max = t;
+                best = Some(RayHit {
+                    distance_m: t,
+                    obstacle: Some(b.id),
+                });
+            }
+        }
+        best
+    }
+
+    /// Casts a ray through rapier's query pipeline (the reference for
+    /// [`World::cast_ray`]; solid shapes, inserted UAVs excluded).
+    #[must_use]
+    pub fn cast_ray_rapier(
+        &self,
+        origin: [f64; 3],
+        dir: [f64; 3],
+        max_range_m: f64,
+    ) -> Option<RayHit> {
+        let n = dot(dir, dir).sqrt();
+        if !(n > 0.0 && n.is_finite() && max_range_m > 0.0 && origin.iter().all(|c| c.is_finite()))
+        {
+            return None;
+        }
+        let d = [dir[0] / n, dir[1] / n, dir[2] / n];
+        let not_uav = |_: ColliderHandle, c: &Collider| c.user_data >> 64 != TAG_UAV >> 64;
+        let filter = QueryFilter::default().predicate(&not_uav);
+        let ray = Ray::new(v3(origin), v3(d));
+        let (h, toi) = self
+            .physics
+            .cast_ray(&ray, max_range_m as f32, true, filter)?;
+        let obstacle = match self
+            .physics
+            .colliders
+            .get(h)
+            .and_then(|c| decode_tag(c.user_data))
+        {
+            Some(ContactTarget::Obstacle(id)) => Some(id),
+            _ => None,
+        };
+        Some(RayHit {
+            distance_m: f64::from(toi),
+            obstacle,
+        })
+    }
+}
