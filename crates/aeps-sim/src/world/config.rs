@@ -2,6 +2,7 @@
 //! and their bounds ([`WorldConfig::validate`]).
 
 use crate::Error;
+use crate::world::route::StreetGrid;
 use serde::{Deserialize, Serialize};
 
 /// Most obstacles (buildings + vehicles + falling objects + other UAVs) a world may hold.
@@ -243,10 +244,8 @@ impl WorldConfig {
         ] {
             check(field, f64::from(count), 0.0, MAX_OBSTACLES as f64, "")?;
         }
-        let pitch = self.block_m + self.street_width_m;
-        let blocks = ((self.size_m - self.street_width_m) / pitch)
-            .floor()
-            .max(1.0);
+        // size_m, block_m and street_width_m are checked above.
+        let blocks = StreetGrid::from_validated(self).blocks as f64;
         let total = blocks * blocks * f64::from(self.buildings_per_block)
             + f64::from(self.vehicle_count)
             + f64::from(self.falling_object_count)

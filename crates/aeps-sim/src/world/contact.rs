@@ -54,7 +54,7 @@ pub(super) const TAG_GROUND: u128 = 1 << 64;
 pub(super) const TAG_OBSTACLE: u128 = 2 << 64;
 pub(super) const TAG_UAV: u128 = 3 << 64;
 
-pub(super) fn decode_tag(tag: u128) -> Option<ContactTarget> {
+fn decode_tag(tag: u128) -> Option<ContactTarget> {
     let index = (tag & u128::from(u64::MAX)) as u64;
     match tag >> 64 {
         1 => Some(ContactTarget::Ground),
@@ -79,6 +79,14 @@ impl World {
             .any(|p| p.has_any_active_contact()))
     }
 
+    /// What collider `h` stands for, from its tag.
+    pub(super) fn contact_target(&self, h: ColliderHandle) -> Option<ContactTarget> {
+        self.physics
+            .colliders
+            .get(h)
+            .and_then(|c| decode_tag(c.user_data))
+    }
+
     pub(super) fn collect_contact_events(&mut self) {
         let mut raw = match self.sink.events.lock() {
             Ok(mut v) => std::mem::take(&mut *v),
@@ -89,14 +97,10 @@ impl World {
                 CollisionEvent::Started(a, b, _) => (a, b, true),
                 CollisionEvent::Stopped(a, b, _) => (a, b, false),
             };
-            let tag = |h: ColliderHandle| {
-                self.physics
-                    .colliders
-                    .get(h)
-                    .and_then(|c| decode_tag(c.user_data))
-            };
             for (me, other) in [(h1, h2), (h2, h1)] {
-                if let (Some(ContactTarget::Uav(uav)), Some(target)) = (tag(me), tag(other)) {
+                if let (Some(ContactTarget::Uav(uav)), Some(target)) =
+                    (self.contact_target(me), self.contact_target(other))
+                {
                     self.events.push(if started {
                         WorldEvent::ContactStarted { uav, target }
                     } else {

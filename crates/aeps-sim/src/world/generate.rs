@@ -92,6 +92,11 @@ fn route_nodes(route: &PatrolRoute, grid: &StreetGrid) -> Vec<RouteNode> {
     nodes
 }
 
+/// Half of each side of a box.
+fn halved(size: [f64; 3]) -> [f64; 3] {
+    [0.5 * size[0], 0.5 * size[1], 0.5 * size[2]]
+}
+
 /// Uniform draw in `[lo, hi]` (returns `lo` when the range is empty).
 fn draw(rng: &mut ChaCha8Rng, lo: f64, hi: f64) -> f64 {
     if hi > lo {
@@ -256,7 +261,7 @@ impl World {
                 (cfg.uav_speed_min_mps, cfg.uav_speed_max_mps),
             ),
         };
-        let half = [0.5 * size[0], 0.5 * size[1], 0.5 * size[2]];
+        let half = halved(size);
         for i in 0..count {
             let mut rng = entity_rng(seed, stream_id, u64::from(i));
             // Every draw is made, in the same order, whatever the branch taken.
@@ -380,7 +385,7 @@ impl World {
             let (p, t) = route.point_at_arc(s);
             let r = right_of(t);
             let left = [-r[0], -r[1], 0.0];
-            let half = [0.5 * size[0], 0.5 * size[1], 0.5 * size[2]];
+            let half = halved(size);
             let center = [
                 p[0] + lateral * left[0],
                 p[1] + lateral * left[1],

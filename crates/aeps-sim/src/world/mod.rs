@@ -239,6 +239,16 @@ fn finite3(what: &str, p: [f64; 3]) -> Result<(), Error> {
     }
 }
 
+/// A rapier rotation as the unit quaternion `[x, y, z, w]`.
+fn xyzw(q: Rotation) -> [f64; 4] {
+    [
+        f64::from(q.x),
+        f64::from(q.y),
+        f64::from(q.z),
+        f64::from(q.w),
+    ]
+}
+
 fn yaw_rotation(dir: [f64; 3]) -> Rotation {
     Rotation::from_rotation_z(dir[1].atan2(dir[0]) as f32)
 }

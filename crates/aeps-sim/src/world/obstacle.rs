@@ -2,7 +2,7 @@
 //! street run, a parked or falling object, or nothing), their rapier bodies, and the
 //! boxes scripted scenes add with [`World::insert_box`].
 
-use super::{World, f3, finite3, v3, yaw_rotation};
+use super::{World, f3, finite3, v3, xyzw, yaw_rotation};
 use crate::Error;
 use crate::world::MAX_OBSTACLES;
 use crate::world::contact::TAG_OBSTACLE;
@@ -263,14 +263,10 @@ impl World {
     /// # Errors
     /// [`Error::UnknownObstacle`] if `id` is not a falling object.
     pub fn release_falling_object(&mut self, id: u32) -> Result<(), Error> {
-        match self.obstacles.get(id as usize).map(|o| o.motion) {
-            Some(Motion::Falling(_)) => {
-                let t = self.time_s;
-                self.release_index(id as usize, t);
-                Ok(())
-            }
-            _ => Err(Error::UnknownObstacle(id)),
-        }
+        self.falling_state(id)?;
+        let t = self.time_s;
+        self.release_index(id as usize, t);
+        Ok(())
     }
 
     /// When a falling object was released (`None` while parked).
@@ -278,10 +274,7 @@ impl World {
     /// # Errors
     /// [`Error::UnknownObstacle`] if `id` is not a falling object.
     pub fn falling_object_released_at(&self, id: u32) -> Result<Option<f64>, Error> {
-        match self.obstacles.get(id as usize).map(|o| o.motion) {
-            Some(Motion::Falling(f)) => Ok(f.released_at_s),
-            _ => Err(Error::UnknownObstacle(id)),
-        }
+        Ok(self.falling_state(id)?.released_at_s)
     }
 
     /// The release rule of a falling object: `(release point, release distance)` (m).
@@ -289,8 +282,14 @@ impl World {
     /// # Errors
     /// [`Error::UnknownObstacle`] if `id` is not a falling object.
     pub fn falling_object_release_rule(&self, id: u32) -> Result<([f64; 3], f64), Error> {
+        let f = self.falling_state(id)?;
+        Ok((f.release_point, f.release_distance_m))
+    }
+
+    /// The release state of falling object `id`.
+    fn falling_state(&self, id: u32) -> Result<FallingState, Error> {
         match self.obstacles.get(id as usize).map(|o| o.motion) {
-            Some(Motion::Falling(f)) => Ok((f.release_point, f.release_distance_m)),
+            Some(Motion::Falling(f)) => Ok(f),
             _ => Err(Error::UnknownObstacle(id)),
         }
     }
@@ -299,7 +298,6 @@ impl World {
     pub fn obstacles(&self) -> impl Iterator<Item = ObstacleState> + '_ {
         self.obstacles.iter().filter_map(|o| {
             let rb = self.physics.bodies.get(o.body)?;
-            let q = rb.rotation();
             let velocity = match o.motion {
                 Motion::Static => [0.0; 3],
                 Motion::Mover(p) => p.velocity(self.time_s),
@@ -311,12 +309,7 @@ impl World {
                 position: f3(rb.translation()),
                 velocity,
                 half_extents: o.half_extents,
-                rotation: [
-                    f64::from(q.x),
-                    f64::from(q.y),
-                    f64::from(q.z),
-                    f64::from(q.w),
-                ],
+                rotation: xyzw(*rb.rotation()),
             })
         })
     }

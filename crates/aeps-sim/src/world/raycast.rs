@@ -2,9 +2,9 @@
 //! and the oriented boxes of the moving obstacles (kept in step with rapier after
 //! every motion), and rapier's query pipeline as its reference.
 
-use super::{World, f3, v3};
+use super::{World, f3, v3, xyzw};
 use crate::world::ObstacleClass;
-use crate::world::contact::{ContactTarget, TAG_UAV, decode_tag};
+use crate::world::contact::{ContactTarget, TAG_UAV};
 use crate::world::geometry::{OrientedBox, StaticBox, StaticScene, dot, sub};
 use rapier3d::prelude::*;
 
@@ -22,12 +22,7 @@ pub struct RayHit {
 
 /// Rotation matrix columns (the box's local axes in the world) of a unit quaternion.
 fn quat_axes(q: Rotation) -> [[f64; 3]; 3] {
-    let (x, y, z, w) = (
-        f64::from(q.x),
-        f64::from(q.y),
-        f64::from(q.z),
-        f64::from(q.w),
-    );
+    let [x, y, z, w] = xyzw(q);
     let n = (x * x + y * y + z * z + w * w).sqrt();
     let (x, y, z, w) = if n > 0.0 {
         (x / n, y / n, z / n, w / n)
@@ -95,14 +90,6 @@ impl World {
         }
     }
 
-    /// Casts a ray with the fast caster against everything but the inserted UAVs.
-    /// `dir` need not be unit length; `distance_m` is in metres along it. `None` if
-    /// nothing is hit within `max_range_m` or the input is unusable.
-    #[must_use]
-    pub fn cast_ray(&self, origin: [f64; 3], dir: [f64; 3], max_range_m: f64) -> Option<RayHit> {
-        self.cast_ray_impl(origin, dir, max_range_m, 0..self.dynamic_boxes.len())
-    }
-
     /// The static buildings as axis-aligned boxes (for the lidar's scan set-up).
     pub(crate) fn static_boxes(&self) -> &[StaticBox] {
         &self.static_scene.boxes
@@ -113,19 +100,13 @@ impl World {
         &self.dynamic_boxes
     }
 
-    #[inline]
-    fn cast_ray_impl(
-        &self,
-        o: [f64; 3],
-        dir: [f64; 3],
-        max_range_m: f64,
-        candidates: impl Iterator<Item = usize>,
-    ) -> Option<RayHit> {
-        let n = dot(dir, dir).sqrt();
-        if !(n > 0.0 && n.is_finite() && max_range_m > 0.0 && o.iter().all(|c| c.is_finite())) {
-            return None;
-        }
-        let d = [dir[0] / n, dir[1] / n, dir[2] / n];
+    /// Casts a ray with the fast caster against everything but the inserted UAVs.
+    /// `dir` need not be unit length; `distance_m` is in metres along it. `None` if
+    /// nothing is hit within `max_range_m` or the input is unusable.
+    #[must_use]
+    pub fn cast_ray(&self, origin: [f64; 3], dir: [f64; 3], max_range_m: f64) -> Option<RayHit> {
+        let o = origin;
+        let d = unit_ray(o, dir, max_range_m)?;
         // The ground half-space is solid.
         if o[2] <= 0.0 {
             return Some(RayHit {
@@ -154,10 +135,7 @@ impl World {
                 obstacle: Some(id),
             });
         }
-        for k in candidates {
-            let Some(b) = self.dynamic_boxes.get(k) else {
-                continue;
-            };
+        for b in &self.dynamic_boxes {
             // Bounding-sphere rejection.
             let v = sub(b.center, o);
             let tc = dot(v, d);
@@ -189,24 +167,14 @@ impl World {
         dir: [f64; 3],
         max_range_m: f64,
     ) -> Option<RayHit> {
-        let n = dot(dir, dir).sqrt();
-        if !(n > 0.0 && n.is_finite() && max_range_m > 0.0 && origin.iter().all(|c| c.is_finite()))
-        {
-            return None;
-        }
-        let d = [dir[0] / n, dir[1] / n, dir[2] / n];
+        let d = unit_ray(origin, dir, max_range_m)?;
         let not_uav = |_: ColliderHandle, c: &Collider| c.user_data >> 64 != TAG_UAV >> 64;
         let filter = QueryFilter::default().predicate(&not_uav);
         let ray = Ray::new(v3(origin), v3(d));
         let (h, toi) = self
             .physics
             .cast_ray(&ray, max_range_m as f32, true, filter)?;
-        let obstacle = match self
-            .physics
-            .colliders
-            .get(h)
-            .and_then(|c| decode_tag(c.user_data))
-        {
+        let obstacle = match self.contact_target(h) {
             Some(ContactTarget::Obstacle(id)) => Some(id),
             _ => None,
         };
@@ -215,4 +183,14 @@ impl World {
             obstacle,
         })
     }
+}
+
+/// The unit direction of a usable ray (finite origin, a finite non-zero direction, a
+/// positive range), else `None`.
+fn unit_ray(origin: [f64; 3], dir: [f64; 3], max_range_m: f64) -> Option<[f64; 3]> {
+    let n = dot(dir, dir).sqrt();
+    if !(n > 0.0 && n.is_finite() && max_range_m > 0.0 && origin.iter().all(|c| c.is_finite())) {
+        return None;
+    }
+    Some([dir[0] / n, dir[1] / n, dir[2] / n])
 }

@@ -1,7 +1,7 @@
 //! The UAV bodies inserted into the world ([`World::insert_uav`]): dynamic cuboids the
 //! caller drives by force and attitude, and their state.
 
-use super::{World, f3, finite3, v3};
+use super::{World, f3, finite3, v3, xyzw};
 use crate::Error;
 use crate::world::contact::TAG_UAV;
 use rapier3d::prelude::*;
@@ -164,12 +164,6 @@ impl World {
     /// # Errors
     /// [`Error::UnknownUav`].
     pub fn uav_rotation(&self, h: UavHandle) -> Result<[f64; 4], Error> {
-        let q = self.uav_body(h)?.rotation();
-        Ok([
-            f64::from(q.x),
-            f64::from(q.y),
-            f64::from(q.z),
-            f64::from(q.w),
-        ])
+        Ok(xyzw(*self.uav_body(h)?.rotation()))
     }
 }
