@@ -192,6 +192,14 @@ impl WorldConfig {
     /// # Errors
     /// [`Error::Config`] naming the first offending field.
     pub fn validate(&self) -> Result<(), Error> {
+        self.validate_community()?;
+        self.validate_vehicles_and_falling_objects()?;
+        self.validate_uavs()?;
+        self.validate_schedule()
+    }
+
+    /// The community's size, blocks, streets and buildings, and the obstacle count.
+    fn validate_community(&self) -> Result<(), Error> {
         check("size_m", self.size_m, 20.0, 5000.0, "m")?;
         check("block_m", self.block_m, 5.0, 1000.0, "m")?;
         check("street_width_m", self.street_width_m, 3.0, 200.0, "m")?;
@@ -260,6 +268,11 @@ impl WorldConfig {
                 ),
             ));
         }
+        Ok(())
+    }
+
+    /// Vehicles and falling objects.
+    fn validate_vehicles_and_falling_objects(&self) -> Result<(), Error> {
         check_min_max(
             "vehicle_speed_min_mps",
             "vehicle_speed_max_mps",
@@ -319,6 +332,11 @@ impl WorldConfig {
             1000.0,
             "m",
         )?;
+        Ok(())
+    }
+
+    /// The other UAVs.
+    fn validate_uavs(&self) -> Result<(), Error> {
         check_min_max(
             "uav_speed_min_mps",
             "uav_speed_max_mps",
@@ -345,6 +363,11 @@ impl WorldConfig {
             100.0,
             "m",
         )?;
+        Ok(())
+    }
+
+    /// The encounter schedule and the physics.
+    fn validate_schedule(&self) -> Result<(), Error> {
         check(
             "nominal_speed_mps",
             self.nominal_speed_mps,
