@@ -24,10 +24,13 @@
 //!
 //! Tracks hold only what the lidar measured: no ids, classes or states of the world.
 
+mod cluster;
+mod velocity_fit;
+
 use crate::Error;
+use cluster::{CellSet, Cluster, ScanClusters};
 use serde::{Deserialize, Serialize};
-use std::collections::{HashMap, HashSet};
-use std::hash::{BuildHasherDefault, Hasher};
+use velocity_fit::{History, fit};
 
 /// Tracker parameters.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -178,209 +181,6 @@ pub struct StaticObstacle {
     pub half_extents: [f64; 3],
 }
 
-type CellKey = (i32, i32, i32);
-
-/// The centroids of a track's last matched scans (a ring buffer, no allocation).
-#[derive(Clone, Copy, Debug)]
-struct History {
-    t_s: [f64; MAX_WINDOW],
-    p: [[f64; 3]; MAX_WINDOW],
-    /// Extent of the cluster's box in each scan.
-    ext: [[f64; 3]; MAX_WINDOW],
-    /// Horizontal line of sight of each sample (zero when the sample is a centroid):
-    /// the sample's position is `p` pushed back along it by the box's support depth
-    /// for the *current* size estimate, so that learning the size later does not
-    /// read as motion.
-    los: [[f64; 2]; MAX_WINDOW],
-    /// Largest extent per axis over the track's life.
-    size: [f64; 3],
-    len: usize,
-    head: usize,
-}
-
-impl History {
-    fn new(t_s: f64, p: [f64; 3], los: [f64; 2], ext: [f64; 3]) -> Self {
-        let mut h = Self {
-            t_s: [0.0; MAX_WINDOW],
-            p: [[0.0; 3]; MAX_WINDOW],
-            ext: [[0.0; 3]; MAX_WINDOW],
-            los: [[0.0; 2]; MAX_WINDOW],
-            size: ext,
-            len: 0,
-            head: 0,
-        };
-        h.push(t_s, p, los, ext, 1);
-        h
-    }
-
-    fn push(&mut self, t_s: f64, p: [f64; 3], los: [f64; 2], ext: [f64; 3], window: usize) {
-        let window = window.clamp(1, MAX_WINDOW);
-        self.t_s[self.head] = t_s;
-        self.p[self.head] = p;
-        self.los[self.head] = los;
-        self.ext[self.head] = ext;
-        for (s, e) in self.size.iter_mut().zip(ext) {
-            *s = s.max(e);
-        }
-        self.head = (self.head + 1) % MAX_WINDOW;
-        self.len = (self.len + 1).min(window);
-    }
-
-    /// Drops the newest sample (to replace it).
-    fn pop(&mut self) {
-        if self.len > 0 {
-            self.head = (self.head + MAX_WINDOW - 1) % MAX_WINDOW;
-            self.len -= 1;
-        }
-    }
-
-    /// The samples, newest first: `(t, position)`.
-    fn iter(&self) -> impl Iterator<Item = (f64, [f64; 3])> + '_ {
-        (1..=self.len).map(move |k| {
-            let i = (self.head + MAX_WINDOW - k) % MAX_WINDOW;
-            let u = self.los[i];
-            let d = 0.5 * (u[0].abs() * self.size[0] + u[1].abs() * self.size[1]);
-            let p = self.p[i];
-            (self.t_s[i], [p[0] + d * u[0], p[1] + d * u[1], p[2]])
-        })
-    }
-}
-
-/// Fits `y(tau) = a + b tau (+ c tau^2)` per axis through the history, with `tau`
-/// relative to the newest sample, and returns `(a, b)`: position and velocity now.
-fn fit(h: &History, cfg: &TrackerConfig) -> ([f64; 3], [f64; 3]) {
-    let Some((t0, newest)) = h.iter().next() else {
-        return ([0.0; 3], [0.0; 3]);
-    };
-    if h.len < 2 {
-        return (newest, [0.0; 3]);
-    }
-    // Moments of tau.
-    let mut m = [0.0f64; 5];
-    for (t, _) in h.iter() {
-        let tau = t - t0;
-        let mut pw = 1.0;
-        for mk in &mut m {
-            *mk += pw;
-            pw *= tau;
-        }
-    }
-    let mut pos = newest;
-    let mut vel = [0.0; 3];
-    for k in 0..3 {
-        let (mut sy, mut sty, mut st2y) = (0.0, 0.0, 0.0);
-        for (t, p) in h.iter() {
-            let tau = t - t0;
-            sy += p[k];
-            sty += tau * p[k];
-            st2y += tau * tau * p[k];
-        }
-        let den = m[0] * m[2] - m[1] * m[1];
-        if den.abs() < 1e-12 {
-            continue;
-        }
-        let b = (m[0] * sty - m[1] * sy) / den;
-        let a = (sy - b * m[1]) / m[0];
-        let (mut best_a, mut best_b) = (a, b);
-        if h.len >= cfg.quadratic_min_scans as usize {
-            let ssr_lin: f64 = h
-                .iter()
-                .map(|(t, p)| (p[k] - a - b * (t - t0)).powi(2))
-                .sum();
-            // Normal equations of the parabola, by Cramer's rule.
-            let mat = [[m[0], m[1], m[2]], [m[1], m[2], m[3]], [m[2], m[3], m[4]]];
-            let rhs = [sy, sty, st2y];
-            let det3 = |c: &[[f64; 3]; 3]| {
-                c[0][0] * (c[1][1] * c[2][2] - c[1][2] * c[2][1])
-                    - c[0][1] * (c[1][0] * c[2][2] - c[1][2] * c[2][0])
-                    + c[0][2] * (c[1][0] * c[2][1] - c[1][1] * c[2][0])
-            };
-            let d = det3(&mat);
-            if d.abs() > 1e-18 {
-                let solve = |col: usize| {
-                    let mut c = mat;
-                    for r in 0..3 {
-                        c[r][col] = rhs[r];
-                    }
-                    det3(&c) / d
-                };
-                let (qa, qb, qc) = (solve(0), solve(1), solve(2));
-                let ssr_quad: f64 = h
-                    .iter()
-                    .map(|(t, p)| {
-                        let tau = t - t0;
-                        (p[k] - qa - qb * tau - qc * tau * tau).powi(2)
-                    })
-                    .sum();
-                let rms_lin = (ssr_lin / h.len as f64).sqrt();
-                if rms_lin > cfg.quadratic_min_rms_m && ssr_lin > cfg.quadratic_ratio * ssr_quad {
-                    best_a = qa;
-                    best_b = qb;
-                }
-            }
-        }
-        pos[k] = best_a;
-        vel[k] = best_b;
-    }
-    (pos, vel)
-}
-
-/// A small multiplicative hasher for cell keys (only lookups are made, never
-/// iteration, so its order cannot reach any output).
-#[derive(Default)]
-struct CellHasher(u64);
-
-impl Hasher for CellHasher {
-    fn finish(&self) -> u64 {
-        crate::seeds::noise::splitmix64(self.0)
-    }
-    fn write(&mut self, bytes: &[u8]) {
-        for b in bytes {
-            self.0 = (self.0 ^ u64::from(*b)).wrapping_mul(0x0100_0000_01b3);
-        }
-    }
-    fn write_i32(&mut self, i: i32) {
-        self.0 = (self.0.rotate_left(21) ^ u64::from(i as u32)).wrapping_mul(0x9e37_79b9_7f4a_7c15);
-    }
-}
-
-type CellMap = HashMap<CellKey, u32, BuildHasherDefault<CellHasher>>;
-type CellSet = HashSet<CellKey, BuildHasherDefault<CellHasher>>;
-
-#[derive(Clone, Copy, Debug)]
-struct Cluster {
-    count: u32,
-    in_static: u32,
-    /// Centroid of the points.
-    z: [f64; 3],
-    /// Horizontal unit vector along the line of sight (zero if the sensor is
-    /// unknown), the nearest depth of the points along it, and their span across it.
-    los: [f64; 2],
-    depth_min: f64,
-    across_min: f64,
-    across_max: f64,
-    sum: [f64; 3],
-    min: [f64; 3],
-    max: [f64; 3],
-    is_static: bool,
-}
-
-impl Cluster {
-    const EMPTY: Self = Self {
-        count: 0,
-        in_static: 0,
-        z: [0.0; 3],
-        los: [0.0; 2],
-        depth_min: f64::INFINITY,
-        across_min: f64::INFINITY,
-        across_max: f64::NEG_INFINITY,
-        sum: [0.0; 3],
-        min: [f64::INFINITY; 3],
-        max: [f64::NEG_INFINITY; 3],
-        is_static: false,
-    };
-}
-
 /// The lidar obstacle tracker. Buffers are reused: after a few scans an update
 /// allocates only when a scan is larger than any before.
 #[derive(Debug, Default)]
@@ -396,53 +196,12 @@ pub struct Tracker {
     sensor: Option<[f64; 3]>,
     static_cells: CellSet,
     // Scratch.
-    cells: CellMap,
-    /// Dense cell grid of the current scan (all `u32::MAX` between scans).
-    grid: Vec<u32>,
-    point_keys: Vec<(u32, CellKey)>,
-    cell_static: Vec<bool>,
-    cell_keys: Vec<CellKey>,
-    parent: Vec<u32>,
-    point_cell: Vec<(u32, u32)>,
-    cell_cluster: Vec<u32>,
-    clusters: Vec<Cluster>,
+    /// Cells and clusters of the scan being processed.
+    scan: ScanClusters,
     pairs: Vec<(f64, u32, u32)>,
     track_taken: Vec<bool>,
     cluster_taken: Vec<bool>,
 }
-
-impl std::fmt::Debug for CellHasher {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str("CellHasher")
-    }
-}
-
-fn find(parent: &mut [u32], mut i: u32) -> u32 {
-    while parent[i as usize] != i {
-        let p = parent[i as usize];
-        parent[i as usize] = parent[p as usize];
-        i = p;
-    }
-    i
-}
-
-/// The 13 neighbour offsets that come after `(0, 0, 0)` in lexicographic order: each
-/// touching pair of cells is visited once.
-const FORWARD: [(i32, i32, i32); 13] = [
-    (0, 0, 1),
-    (0, 1, -1),
-    (0, 1, 0),
-    (0, 1, 1),
-    (1, -1, -1),
-    (1, -1, 0),
-    (1, -1, 1),
-    (1, 0, -1),
-    (1, 0, 0),
-    (1, 0, 1),
-    (1, 1, -1),
-    (1, 1, 0),
-    (1, 1, 1),
-];
 
 /// The base point of a cluster seen from `sensor`, and the horizontal line of sight:
 /// across the line of sight, the middle of the silhouette (for a box, the projection
@@ -461,6 +220,20 @@ fn los_base(cl: &Cluster, sensor: [f64; 3]) -> ([f64; 3], [f64; 2]) {
         ],
         u,
     )
+}
+
+/// The measurement of a cluster: seen from a known sensor position, its
+/// [`los_base`] and line of sight; otherwise its centroid (and no line of sight).
+fn measurement(cl: &Cluster, sensor: Option<[f64; 3]>) -> ([f64; 3], [f64; 2]) {
+    match sensor {
+        Some(sensor) if cl.los != [0.0; 2] => los_base(cl, sensor),
+        _ => (cl.z, [0.0; 2]),
+    }
+}
+
+/// Half of each side of a box.
+fn halved(size: [f64; 3]) -> [f64; 3] {
+    [0.5 * size[0], 0.5 * size[1], 0.5 * size[2]]
 }
 
 impl Tracker {
@@ -501,21 +274,6 @@ impl Tracker {
         self.statics.clear();
         self.static_cells.clear();
         self.last_t_s = None;
-    }
-
-    fn key(&self, p: [f64; 3]) -> CellKey {
-        // floor(v / s) without a division or a libm call; clamped far inside i32.
-        let q = |v: f64, inv: f64| {
-            let f = (v * inv).clamp(-1e9, 1e9);
-            let i = f as i32;
-            i - i32::from(f64::from(i) > f)
-        };
-        let inv_xy = 1.0 / self.cfg.cell_xy_m;
-        (
-            q(p[0], inv_xy),
-            q(p[1], inv_xy),
-            q(p[2], 1.0 / self.cfg.cell_z_m),
-        )
     }
 
     /// Processes one scan taken at `t_s` (world-frame points, m). Non-finite points
@@ -566,8 +324,8 @@ impl Tracker {
         }
         let dt = self.last_t_s.map_or(0.0, |t0| t_s - t0);
         self.last_t_s = Some(t_s);
-        self.cluster(points_world);
-        self.classify(points_world);
+        self.scan.build(&self.cfg, &self.static_cells, points_world);
+        self.classify();
         self.measure(points_world, sensor);
         self.associate(dt);
         Ok(())
@@ -577,7 +335,7 @@ impl Tracker {
     /// statistics that [`los_measurement`] turns into a position.
     fn measure(&mut self, points: &[[f64; 3]], sensor: Option<[f64; 3]>) {
         self.sensor = sensor;
-        for cl in &mut self.clusters {
+        for cl in &mut self.scan.clusters {
             let n = f64::from(cl.count.max(1));
             cl.z = [cl.sum[0] / n, cl.sum[1] / n, cl.sum[2] / n];
             cl.los = [0.0; 2];
@@ -592,8 +350,8 @@ impl Tracker {
         let Some(s) = sensor else {
             return;
         };
-        for &(i, c) in &self.point_cell {
-            let cl = &mut self.clusters[self.cell_cluster[c as usize] as usize];
+        for &(i, c) in &self.scan.point_cell {
+            let cl = &mut self.scan.clusters[self.scan.cell_cluster[c as usize] as usize];
             if cl.is_static {
                 continue;
             }
@@ -606,133 +364,13 @@ impl Tracker {
         }
     }
 
-    fn cluster(&mut self, points: &[[f64; 3]]) {
-        self.cells.clear();
-        self.cell_keys.clear();
-        self.point_cell.clear();
-        self.point_keys.clear();
-        let (mut lo, mut hi) = ([i32::MAX; 3], [i32::MIN; 3]);
-        for (i, p) in points.iter().take(MAX_POINTS_PER_UPDATE).enumerate() {
-            if !p.iter().all(|c| c.is_finite()) || p[2] < self.cfg.ground_height_m {
-                continue;
-            }
-            let k = self.key(*p);
-            for (a, v) in [k.0, k.1, k.2].into_iter().enumerate() {
-                lo[a] = lo[a].min(v);
-                hi[a] = hi[a].max(v);
-            }
-            self.point_keys.push((i as u32, k));
-        }
-        // A dense grid over the scan's cells when it is small enough (the usual case:
-        // one scan spans the lidar's range), else a hash map.
-        let dims = [
-            i64::from(hi[0]) - i64::from(lo[0]) + 3,
-            i64::from(hi[1]) - i64::from(lo[1]) + 3,
-            i64::from(hi[2]) - i64::from(lo[2]) + 3,
-        ];
-        let dense = !self.point_keys.is_empty()
-            && dims.iter().all(|d| *d > 0)
-            && dims[0] * dims[1] * dims[2] <= MAX_DENSE_CELLS as i64;
-        // Grid index of a key, with a one-cell border so every neighbour is in range.
-        let index = |k: CellKey| -> usize {
-            let x = (i64::from(k.0) - i64::from(lo[0]) + 1) as usize;
-            let y = (i64::from(k.1) - i64::from(lo[1]) + 1) as usize;
-            let z = (i64::from(k.2) - i64::from(lo[2]) + 1) as usize;
-            (x * dims[1] as usize + y) * dims[2] as usize + z
-        };
-        if dense {
-            let n = (dims[0] * dims[1] * dims[2]) as usize;
-            if self.grid.len() < n {
-                self.grid.resize(n, u32::MAX);
-            }
-        }
-        for &(i, k) in &self.point_keys {
-            let next = self.cell_keys.len() as u32;
-            let c = if dense {
-                let g = &mut self.grid[index(k)];
-                if *g == u32::MAX {
-                    *g = next;
-                }
-                *g
-            } else {
-                *self.cells.entry(k).or_insert(next)
-            };
-            if c == next {
-                self.cell_keys.push(k);
-            }
-            self.point_cell.push((i, c));
-        }
-        let n = self.cell_keys.len();
-        self.parent.clear();
-        self.parent.extend(0..n as u32);
-        for c in 0..n {
-            let (x, y, z) = self.cell_keys[c];
-            for (dx, dy, dz) in FORWARD {
-                // Keys are within +-1e9: no overflow.
-                let nk = (x + dx, y + dy, z + dz);
-                let other = if dense {
-                    Some(self.grid[index(nk)]).filter(|o| *o != u32::MAX)
-                } else {
-                    self.cells.get(&nk).copied()
-                };
-                if let Some(o) = other {
-                    let (a, b) = (find(&mut self.parent, c as u32), find(&mut self.parent, o));
-                    // The smaller index becomes the root: roots are first cells.
-                    if a < b {
-                        self.parent[b as usize] = a;
-                    } else if b < a {
-                        self.parent[a as usize] = b;
-                    }
-                }
-            }
-        }
-        if dense {
-            // Leave the grid empty for the next scan.
-            for k in &self.cell_keys {
-                self.grid[index(*k)] = u32::MAX;
-            }
-        }
-        self.cell_cluster.clear();
-        self.cell_cluster.resize(n, u32::MAX);
-        self.clusters.clear();
-        for c in 0..n {
-            let r = find(&mut self.parent, c as u32) as usize;
-            if self.cell_cluster[r] == u32::MAX {
-                self.cell_cluster[r] = self.clusters.len() as u32;
-                self.clusters.push(Cluster::EMPTY);
-            }
-            self.cell_cluster[c] = self.cell_cluster[r];
-        }
-        // Static memory, looked up once per cell.
-        self.cell_static.clear();
-        for k in &self.cell_keys {
-            self.cell_static
-                .push(self.cfg.static_memory && self.static_cells.contains(k));
-        }
-        for &(i, c) in &self.point_cell {
-            let p = points[i as usize];
-            let cl = &mut self.clusters[self.cell_cluster[c as usize] as usize];
-            cl.count += 1;
-            cl.in_static += u32::from(self.cell_static[c as usize]);
-            for (k, pk) in p.iter().enumerate() {
-                cl.sum[k] += pk;
-                cl.min[k] = cl.min[k].min(*pk);
-                cl.max[k] = cl.max[k].max(*pk);
-            }
-        }
-    }
-
-    fn classify(&mut self, _points: &[[f64; 3]]) {
+    fn classify(&mut self) {
         self.statics.clear();
-        for cl in &mut self.clusters {
+        for cl in &mut self.scan.clusters {
             if cl.count < self.cfg.min_points {
                 continue;
             }
-            let ext = [
-                cl.max[0] - cl.min[0],
-                cl.max[1] - cl.min[1],
-                cl.max[2] - cl.min[2],
-            ];
+            let ext = cl.extent();
             cl.is_static = ext[2] >= self.cfg.static_min_height_m
                 || ext[0].max(ext[1]) >= self.cfg.static_min_extent_m
                 || (self.cfg.static_memory && 2 * cl.in_static > cl.count);
@@ -743,16 +381,18 @@ impl Tracker {
                         0.5 * (cl.min[1] + cl.max[1]),
                         0.5 * (cl.min[2] + cl.max[2]),
                     ],
-                    half_extents: [0.5 * ext[0], 0.5 * ext[1], 0.5 * ext[2]],
+                    half_extents: halved(ext),
                 });
             }
         }
         if self.cfg.static_memory {
-            for (c, key) in self.cell_keys.iter().enumerate() {
+            for (c, key) in self.scan.cell_keys.iter().enumerate() {
                 if self.static_cells.len() >= MAX_STATIC_CELLS {
                     break;
                 }
-                if !self.cell_static[c] && self.clusters[self.cell_cluster[c] as usize].is_static {
+                if !self.scan.cell_static[c]
+                    && self.scan.clusters[self.scan.cell_cluster[c] as usize].is_static
+                {
                     self.static_cells.insert(*key);
                 }
             }
@@ -761,15 +401,7 @@ impl Tracker {
 
     fn associate(&mut self, dt: f64) {
         let gate = self.cfg.gate_m;
-        let extent = |cl: &Cluster| {
-            [
-                cl.max[0] - cl.min[0],
-                cl.max[1] - cl.min[1],
-                cl.max[2] - cl.min[2],
-            ]
-        };
-        let measured = |cl: &Cluster| cl.z;
-        // Candidate pairs within the gate, nearest first (ties by index).
+        // Candidate pairs within the gate of the centroid, nearest first (ties by index).
         self.pairs.clear();
         for (ti, t) in self.tracks.iter().enumerate() {
             let pred = [
@@ -777,11 +409,11 @@ impl Tracker {
                 t.position[1] + t.velocity[1] * dt,
                 t.position[2] + t.velocity[2] * dt,
             ];
-            for (ci, cl) in self.clusters.iter().enumerate() {
-                if cl.is_static || cl.count < self.cfg.min_points {
+            for (ci, cl) in self.scan.clusters.iter().enumerate() {
+                if !cl.is_trackable(self.cfg.min_points) {
                     continue;
                 }
-                let m = measured(cl);
+                let m = cl.z;
                 let d = ((m[0] - pred[0]).powi(2)
                     + (m[1] - pred[1]).powi(2)
                     + (m[2] - pred[2]).powi(2))
@@ -796,7 +428,7 @@ impl Tracker {
         self.track_taken.clear();
         self.track_taken.resize(self.tracks.len(), false);
         self.cluster_taken.clear();
-        self.cluster_taken.resize(self.clusters.len(), false);
+        self.cluster_taken.resize(self.scan.clusters.len(), false);
         let window = self.cfg.velocity_window_scans as usize;
         for &(_, ti, ci) in &self.pairs {
             let (ti, ci) = (ti as usize, ci as usize);
@@ -805,24 +437,20 @@ impl Tracker {
             }
             self.track_taken[ti] = true;
             self.cluster_taken[ci] = true;
-            let cl = self.clusters[ci];
+            let cl = &self.scan.clusters[ci];
+            let (base, los) = measurement(cl, self.sensor);
             let h = &mut self.histories[ti];
             if dt <= 0.0 {
                 // A second scan at the same time replaces the newest sample.
                 h.pop();
             }
-            let ext = extent(&cl);
-            let (base, los) = match self.sensor {
-                Some(sensor) if cl.los != [0.0; 2] => los_base(&cl, sensor),
-                _ => (measured(&cl), [0.0; 2]),
-            };
-            h.push(self.last_t_s.unwrap_or(0.0), base, los, ext, window);
+            h.push(self.last_t_s.unwrap_or(0.0), base, los, cl.extent(), window);
             let (p, v) = fit(h, &self.cfg);
             let size = h.size;
             let t = &mut self.tracks[ti];
             t.position = p;
             t.velocity = v;
-            t.half_extents = [0.5 * size[0], 0.5 * size[1], 0.5 * size[2]];
+            t.half_extents = halved(size);
             t.hits += 1;
             t.age_scans += 1;
             t.missed_scans = 0;
@@ -846,27 +474,20 @@ impl Tracker {
         });
         self.tracks.retain(|t| t.missed_scans <= max_missed);
         // Unmatched clusters start tracks.
-        for (ci, cl) in self.clusters.iter().enumerate() {
-            if cl.is_static || cl.count < self.cfg.min_points || self.cluster_taken[ci] {
+        for (ci, cl) in self.scan.clusters.iter().enumerate() {
+            if !cl.is_trackable(self.cfg.min_points) || self.cluster_taken[ci] {
                 continue;
             }
-            let z = measured(cl);
-            let (base, los) = match self.sensor {
-                Some(sensor) if cl.los != [0.0; 2] => los_base(cl, sensor),
-                _ => (z, [0.0; 2]),
-            };
-            let h = History::new(self.last_t_s.unwrap_or(0.0), base, los, extent(cl));
-            let z = h.iter().next().map_or(z, |s| s.1);
+            let (base, los) = measurement(cl, self.sensor);
+            let ext = cl.extent();
+            let h = History::new(self.last_t_s.unwrap_or(0.0), base, los, ext);
+            let z = h.iter().next().map_or(cl.z, |s| s.1);
             self.histories.push(h);
             self.tracks.push(Track {
                 id: self.next_id,
                 position: z,
                 velocity: [0.0; 3],
-                half_extents: [
-                    0.5 * (cl.max[0] - cl.min[0]),
-                    0.5 * (cl.max[1] - cl.min[1]),
-                    0.5 * (cl.max[2] - cl.min[2]),
-                ],
+                half_extents: halved(ext),
                 age_scans: 1,
                 hits: 1,
                 missed_scans: 0,
