@@ -161,3 +161,162 @@ impl World {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::world::WorldConfig;
+    use crate::world::route::PatrolRoute;
+
+    /// Hull half extents of the test UAV: powers of two, exact in rapier's f32.
+    const HULL: [f64; 3] = [0.25, 0.25, 0.125];
+
+    fn empty_world() -> World {
+        let route = PatrolRoute::new(vec![[-100.0, 0.0, 10.0], [100.0, 0.0, 10.0]]).expect("route");
+        World::generate(&WorldConfig::empty(), &route, 1).expect("world")
+    }
+
+    #[test]
+    fn the_gap_between_a_hull_and_boxes_is_the_clearance() {
+        let mut world = empty_world();
+        world
+            .insert_box(
+                ObstacleClass::Building,
+                [0.0, 0.0, 5.0],
+                [2.0, 3.0, 5.0],
+                [0.0; 3],
+            )
+            .expect("building");
+        // Face x = 2 of the building to the hull face x = 5 - 0.25.
+        let uav = world.insert_uav(1.0, HULL, [5.0, 0.5, 4.0]).expect("uav");
+        let c = world.clearance(uav).expect("clearance");
+        assert!((c.per_class[1] - 2.75).abs() < 1e-9, "{c:?}");
+        assert!((c.per_class[0] - 3.875).abs() < 1e-9, "ground: {c:?}");
+        assert!(c.per_class[2..].iter().all(|d| d.is_infinite()), "{c:?}");
+        assert_eq!(c.min_m, c.per_class[1]);
+
+        // A vehicle 1.5 m beyond the hull's +y face, and another UAV under it.
+        world
+            .insert_box(
+                ObstacleClass::Vehicle,
+                [5.0, 3.0, 4.0],
+                [1.0, 1.0, 1.0],
+                [0.0; 3],
+            )
+            .expect("vehicle");
+        world
+            .insert_uav(1.0, HULL, [5.0, 0.5, 2.0])
+            .expect("other uav");
+        let c = world.clearance(uav).expect("clearance");
+        // y: 3 - 1 - (0.5 + 0.25) = 1.25; z: 4 - 0.125 - (2 + 0.125) = 1.75.
+        assert!((c.per_class[2] - 1.25).abs() < 1e-9, "{c:?}");
+        assert!((c.per_class[4] - 1.75).abs() < 1e-9, "{c:?}");
+        assert!((c.per_class[1] - 2.75).abs() < 1e-9, "{c:?}");
+        assert_eq!(c.min_m, c.per_class[2]);
+        assert!(c.per_class[3].is_infinite());
+    }
+
+    #[test]
+    fn the_nearest_of_many_buildings_is_found() {
+        // More boxes than the few exact queries made first: the far ones are cut by
+        // their AABB bound, the near one is still found.
+        let mut world = empty_world();
+        for k in 0..10 {
+            let x = 20.0 + 10.0 * f64::from(k);
+            world
+                .insert_box(
+                    ObstacleClass::Building,
+                    [x, 0.0, 5.0],
+                    [1.0, 1.0, 5.0],
+                    [0.0; 3],
+                )
+                .expect("building");
+        }
+        world
+            .insert_box(
+                ObstacleClass::Building,
+                [0.0, -8.0, 5.0],
+                [1.0, 1.0, 5.0],
+                [0.0; 3],
+            )
+            .expect("building");
+        let uav = world.insert_uav(1.0, HULL, [0.0, 0.0, 4.0]).expect("uav");
+        let c = world.clearance(uav).expect("clearance");
+        // y: 0 - 0.25 - (-8 + 1) = 6.75, nearer than x: 20 - 1 - 0.25 = 18.75.
+        assert!((c.per_class[1] - 6.75).abs() < 1e-9, "{c:?}");
+    }
+
+    #[test]
+    fn overlapping_is_zero_and_unknown_uavs_are_errors() {
+        let mut world = empty_world();
+        world
+            .insert_box(
+                ObstacleClass::FallingObject,
+                [0.0, 0.0, 4.0],
+                [0.5, 0.5, 0.5],
+                [0.0; 3],
+            )
+            .expect("falling object");
+        let uav = world.insert_uav(1.0, HULL, [0.5, 0.0, 4.0]).expect("uav");
+        let c = world.clearance(uav).expect("clearance");
+        assert_eq!(c.per_class[3], 0.0, "{c:?}");
+        assert_eq!(c.min_m, 0.0);
+        assert!(matches!(
+            world.clearance(UavHandle(1)),
+            Err(Error::UnknownUav(1))
+        ));
+    }
+
+    #[test]
+    fn moving_obstacles_within_a_range() {
+        let mut world = empty_world();
+        let near = world
+            .insert_box(
+                ObstacleClass::Vehicle,
+                [10.0, 0.0, 1.0],
+                [1.0, 1.0, 1.0],
+                [0.0; 3],
+            )
+            .expect("vehicle");
+        world
+            .insert_box(
+                ObstacleClass::Uav,
+                [0.0, 30.0, 1.0],
+                [0.5, 0.5, 0.5],
+                [0.0; 3],
+            )
+            .expect("uav");
+        world
+            .insert_box(
+                ObstacleClass::Building,
+                [0.0, 5.0, 1.0],
+                [1.0, 1.0, 1.0],
+                [0.0; 3],
+            )
+            .expect("building");
+        let within = |r: f64| -> Vec<(u32, ObstacleClass, f64)> {
+            world.dynamic_obstacles_within([0.0, 0.0, 1.0], r).collect()
+        };
+        // The vehicle's face is 9 m away; buildings never count.
+        assert_eq!(within(8.999), []);
+        assert_eq!(within(9.0), [(near, ObstacleClass::Vehicle, 9.0)]);
+        assert_eq!(within(29.5).len(), 2);
+    }
+
+    #[test]
+    fn aabb_gap_is_the_distance_between_boxes() {
+        let unit = ([0.0; 3], [1.0; 3]);
+        assert_eq!(aabb_gap(unit.0, unit.1, [0.5; 3], [2.0; 3]), 0.0, "overlap");
+        assert_eq!(
+            aabb_gap(unit.0, unit.1, [1.0, 0.0, 0.0], [2.0; 3]),
+            0.0,
+            "touch"
+        );
+        assert_eq!(aabb_gap(unit.0, unit.1, [3.0, 0.0, 0.0], [4.0; 3]), 2.0);
+        assert_eq!(
+            aabb_gap(unit.0, unit.1, [-5.0, -6.0, 0.0], [-3.0, -4.0, 1.0]),
+            5.0,
+            "3-4-5"
+        );
+    }
+}

@@ -407,3 +407,106 @@ impl WorldConfig {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The field path of the error `cfg` fails with.
+    fn offending_field(cfg: &WorldConfig) -> String {
+        match cfg.validate() {
+            Err(Error::Config(e)) => e.path,
+            other => panic!("expected a config error, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn default_and_empty_validate() {
+        assert_eq!(WorldConfig::default().validate(), Ok(()));
+        let empty = WorldConfig::empty();
+        assert_eq!(empty.validate(), Ok(()));
+        assert_eq!(
+            (
+                empty.buildings_per_block,
+                empty.vehicle_count,
+                empty.falling_object_count,
+                empty.uav_count
+            ),
+            (0, 0, 0, 0)
+        );
+        assert_eq!(empty.size_m, WorldConfig::default().size_m);
+    }
+
+    #[test]
+    fn validate_names_the_offending_field() {
+        type Edit = fn(&mut WorldConfig);
+        let cases: [(&str, Edit); 17] = [
+            ("size_m", |c| c.size_m = 10.0),
+            ("size_m", |c| c.size_m = f64::NAN),
+            // In range, but smaller than one block and its two streets (50 + 2 x 14).
+            ("size_m", |c| c.size_m = 70.0),
+            ("block_m", |c| c.block_m = 2.0),
+            ("street_width_m", |c| c.street_width_m = 1.0),
+            ("setback_m", |c| c.setback_m = -1.0),
+            // 16 lots of 12.5 m leave 0.5 m with 6 m setbacks.
+            ("buildings_per_block", |c| {
+                c.buildings_per_block = 16;
+                c.setback_m = 6.0;
+            }),
+            ("buildings_per_block", |c| c.buildings_per_block = 401),
+            // 83^2 blocks x 1 building > MAX_OBSTACLES.
+            ("buildings_per_block", |c| {
+                c.size_m = 5000.0;
+                c.block_m = 57.0;
+                c.street_width_m = 3.0;
+                c.buildings_per_block = 1;
+            }),
+            ("vehicle_count", |c| c.vehicle_count = 5001),
+            ("falling_object_count", |c| c.falling_object_count = 5001),
+            ("uav_count", |c| c.uav_count = 5001),
+            ("building_height_max_m", |c| c.building_height_max_m = 5.0),
+            ("falling_object_size_max_m", |c| {
+                c.falling_object_size_max_m[2] = 0.3;
+            }),
+            ("uav_speed_min_mps", |c| c.uav_speed_min_mps = -1.0),
+            ("gravity_mps2", |c| c.gravity_mps2 = f64::INFINITY),
+            ("physics_substeps", |c| c.physics_substeps = 0),
+        ];
+        for (field, edit) in cases {
+            let mut cfg = WorldConfig::default();
+            edit(&mut cfg);
+            assert_eq!(offending_field(&cfg), format!("world.{field}"), "{cfg:?}");
+        }
+    }
+
+    #[test]
+    fn the_obstacle_limit_counts_buildings_and_movers_together() {
+        // 4 x 4 blocks of 4 buildings = 64; with movers at the limit the total passes it.
+        let mut cfg = WorldConfig {
+            vehicle_count: 4000,
+            uav_count: 936,
+            falling_object_count: 0,
+            ..WorldConfig::default()
+        };
+        assert_eq!(cfg.validate(), Ok(()), "64 + 4936 = 5000 obstacles");
+        cfg.uav_count += 1;
+        assert_eq!(offending_field(&cfg), "world.buildings_per_block");
+    }
+
+    #[test]
+    fn lots_form_a_near_square_grid() {
+        assert_eq!(lot_grid(0), (0, 0));
+        assert_eq!(lot_grid(1), (1, 1));
+        assert_eq!(lot_grid(4), (2, 2));
+        assert_eq!(lot_grid(5), (3, 2));
+        assert_eq!(lot_grid(10), (4, 3));
+        for n in 1..=400 {
+            let (cols, rows) = lot_grid(n);
+            assert!(
+                cols * rows >= n && cols * (rows - 1) < n,
+                "{n}: {cols} x {rows}"
+            );
+            assert!(cols >= rows && cols - rows <= 1, "{n}: {cols} x {rows}");
+        }
+    }
+}

@@ -115,3 +115,124 @@ impl World {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::world::route::PatrolRoute;
+    use crate::world::{ObstacleClass, WorldConfig};
+
+    const HULL: [f64; 3] = [0.25, 0.25, 0.125];
+
+    fn empty_world() -> World {
+        let route = PatrolRoute::new(vec![[-100.0, 0.0, 10.0], [100.0, 0.0, 10.0]]).expect("route");
+        World::generate(&WorldConfig::empty(), &route, 1).expect("world")
+    }
+
+    #[test]
+    fn tags_decode_to_what_they_name() {
+        assert_eq!(decode_tag(TAG_GROUND), Some(ContactTarget::Ground));
+        assert_eq!(
+            decode_tag(TAG_OBSTACLE | 4999),
+            Some(ContactTarget::Obstacle(4999))
+        );
+        assert_eq!(
+            decode_tag(TAG_UAV | 7),
+            Some(ContactTarget::Uav(UavHandle(7)))
+        );
+        assert_eq!(decode_tag(0), None);
+        assert_eq!(decode_tag(4 << 64), None);
+    }
+
+    #[test]
+    fn every_collider_names_its_body() {
+        let mut world = empty_world();
+        let id = world
+            .insert_box(
+                ObstacleClass::Building,
+                [0.0, 0.0, 5.0],
+                [1.0, 1.0, 5.0],
+                [0.0; 3],
+            )
+            .expect("building");
+        let uav = world.insert_uav(1.0, HULL, [5.0, 0.0, 5.0]).expect("uav");
+        let mut targets: Vec<_> = world
+            .physics
+            .colliders
+            .iter()
+            .map(|(h, _)| world.contact_target(h))
+            .collect();
+        targets.sort_by_key(|t| format!("{t:?}"));
+        assert_eq!(
+            targets,
+            [
+                Some(ContactTarget::Ground),
+                Some(ContactTarget::Obstacle(id)),
+                Some(ContactTarget::Uav(uav)),
+            ]
+        );
+    }
+
+    #[test]
+    fn contact_starts_and_stops_with_what_was_touched() {
+        let mut world = empty_world();
+        let uav = world.insert_uav(1.0, HULL, [0.0, 0.0, 5.0]).expect("uav");
+        let far = world.insert_uav(1.0, HULL, [20.0, 0.0, 5.0]).expect("uav");
+        // A vehicle driving at 10 m/s through the UAV's place, its face 0.25 m away.
+        let car = world
+            .insert_box(
+                ObstacleClass::Vehicle,
+                [-1.5, 0.0, 5.0],
+                [1.0, 1.0, 1.0],
+                [10.0, 0.0, 0.0],
+            )
+            .expect("vehicle");
+        let started = WorldEvent::ContactStarted {
+            uav,
+            target: ContactTarget::Obstacle(car),
+        };
+        let stopped = WorldEvent::ContactStopped {
+            uav,
+            target: ContactTarget::Obstacle(car),
+        };
+        let mut seen = Vec::new();
+        for k in 0..100 {
+            // Hold the UAV in place: the car passes through it.
+            world.set_uav_position(uav, [0.0, 0.0, 5.0]).expect("uav");
+            world.set_uav_velocity(uav, [0.0; 3]).expect("uav");
+            world.step(f64::from(k) * 0.01, 0.01).expect("step");
+            if world.events().contains(&started) {
+                assert!(world.uav_in_contact(uav).expect("uav"));
+            }
+            seen.extend(world.events().iter().copied());
+        }
+        assert_eq!(
+            seen.iter().filter(|e| **e == started).count(),
+            1,
+            "{seen:?}"
+        );
+        assert!(seen.contains(&stopped), "{seen:?}");
+        assert!(!world.uav_in_contact(far).expect("far"));
+        assert!(matches!(
+            world.uav_in_contact(UavHandle(2)),
+            Err(Error::UnknownUav(2))
+        ));
+    }
+
+    #[test]
+    fn landing_touches_the_ground() {
+        let mut world = empty_world();
+        let uav = world.insert_uav(1.0, HULL, [0.0, 0.0, 1.0]).expect("uav");
+        world.step(0.0, 0.01).expect("step");
+        assert_eq!(world.events(), [], "in the air");
+        world.set_uav_position(uav, [0.0, 0.0, 0.1]).expect("uav");
+        world.step(0.01, 0.01).expect("step");
+        assert_eq!(
+            world.events(),
+            [WorldEvent::ContactStarted {
+                uav,
+                target: ContactTarget::Ground
+            }]
+        );
+    }
+}

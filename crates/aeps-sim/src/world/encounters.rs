@@ -57,3 +57,74 @@ impl EncounterCounter {
         self.seen.get(id as usize).copied().unwrap_or(false)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::world::WorldConfig;
+    use crate::world::route::PatrolRoute;
+
+    #[test]
+    fn each_moving_obstacle_counts_once() {
+        let route = PatrolRoute::new(vec![[-100.0, 0.0, 10.0], [100.0, 0.0, 10.0]]).expect("route");
+        let mut world = World::generate(&WorldConfig::empty(), &route, 1).expect("world");
+        let car = world
+            .insert_box(
+                ObstacleClass::Vehicle,
+                [10.0, 0.0, 1.0],
+                [1.0, 1.0, 1.0],
+                [0.0; 3],
+            )
+            .expect("vehicle");
+        let bin = world
+            .insert_box(
+                ObstacleClass::FallingObject,
+                [0.0, 15.0, 1.0],
+                [0.5, 0.5, 0.5],
+                [0.0; 3],
+            )
+            .expect("falling object");
+        let house = world
+            .insert_box(
+                ObstacleClass::Building,
+                [0.0, -5.0, 5.0],
+                [1.0, 1.0, 5.0],
+                [0.0; 3],
+            )
+            .expect("building");
+        let mut counter = EncounterCounter::new();
+        assert_eq!(counter.observe(&world, [0.0, 0.0, 1.0], 12.0), 1, "the car");
+        assert_eq!(
+            counter.observe(&world, [0.0, 0.0, 1.0], 12.0),
+            0,
+            "seen already"
+        );
+        assert_eq!(counter.observe(&world, [0.0, 0.0, 1.0], 20.0), 1, "the bin");
+        assert_eq!(counter.observe(&world, [0.0, 0.0, 1.0], 20.0), 0);
+        assert_eq!(counter.count(), 2);
+        assert_eq!(counter.count_of(ObstacleClass::Vehicle), 1);
+        assert_eq!(counter.count_of(ObstacleClass::FallingObject), 1);
+        assert_eq!(
+            counter.count_of(ObstacleClass::Building),
+            0,
+            "buildings never count"
+        );
+        assert_eq!(counter.count_of(ObstacleClass::Uav), 0);
+        assert!(counter.seen(car) && counter.seen(bin));
+        assert!(!counter.seen(house) && !counter.seen(99));
+
+        // An obstacle added later is counted when it comes in range.
+        let other = world
+            .insert_box(
+                ObstacleClass::Uav,
+                [0.0, 0.0, 4.0],
+                [0.3, 0.3, 0.1],
+                [0.0; 3],
+            )
+            .expect("uav");
+        assert_eq!(counter.observe(&world, [0.0, 0.0, 1.0], 20.0), 1);
+        assert!(counter.seen(other));
+        assert_eq!(counter.count(), 3);
+        assert_eq!(counter.count_of(ObstacleClass::Uav), 1);
+    }
+}

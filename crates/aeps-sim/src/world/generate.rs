@@ -425,3 +425,229 @@ impl World {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::world::ObstacleState;
+
+    fn route(cfg: &WorldConfig) -> PatrolRoute {
+        PatrolRoute::along_streets(cfg, 400.0, 10.0, 3).expect("route")
+    }
+
+    /// Every number of every obstacle's state, as bits.
+    fn bits(world: &World) -> Vec<u64> {
+        world
+            .obstacles()
+            .flat_map(|s: ObstacleState| {
+                let mut v = vec![u64::from(s.id), s.class.clearance_index() as u64];
+                for a in [s.position, s.velocity, s.half_extents] {
+                    v.extend(a.map(f64::to_bits));
+                }
+                v.extend(s.rotation.map(f64::to_bits));
+                v
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_world_is_a_pure_function_of_config_route_and_seed() {
+        let cfg = WorldConfig::default();
+        let r = route(&cfg);
+        let a = World::generate(&cfg, &r, 7).expect("world");
+        let b = World::generate(&cfg, &r, 7).expect("world");
+        let c = World::generate(&cfg, &r, 8).expect("world");
+        assert_eq!(bits(&a), bits(&b), "same seed, same obstacles");
+        assert_ne!(bits(&a), bits(&c), "another seed, another world");
+        assert_eq!(a.obstacle_count(), c.obstacle_count());
+    }
+
+    #[test]
+    fn ids_run_buildings_then_vehicles_falling_objects_and_uavs() {
+        let cfg = WorldConfig::default();
+        let world = World::generate(&cfg, &route(&cfg), 1).expect("world");
+        let blocks = world.street_grid().blocks as u32;
+        let buildings = blocks * blocks * cfg.buildings_per_block;
+        let mut expected = Vec::new();
+        for (class, n) in [
+            (ObstacleClass::Building, buildings),
+            (ObstacleClass::Vehicle, cfg.vehicle_count),
+            (ObstacleClass::FallingObject, cfg.falling_object_count),
+            (ObstacleClass::Uav, cfg.uav_count),
+        ] {
+            expected.extend(std::iter::repeat_n(class, n as usize));
+        }
+        let classes: Vec<_> = world.obstacles().map(|s| s.class).collect();
+        assert_eq!(classes, expected);
+        assert!(
+            world
+                .obstacles()
+                .enumerate()
+                .all(|(k, s)| s.id as usize == k)
+        );
+    }
+
+    #[test]
+    fn buildings_stand_inside_blocks_within_their_setback() {
+        let cfg = WorldConfig {
+            buildings_per_block: 9,
+            ..WorldConfig::default()
+        };
+        for seed in 0..5 {
+            let world = World::generate(&cfg, &route(&cfg), seed).expect("world");
+            let g = *world.street_grid();
+            // The block that holds coordinate `c`, if any.
+            let block = |c: f64| {
+                (0..g.blocks)
+                    .map(|k| g.block_span_m(k))
+                    .find(|(lo, hi)| *lo <= c && c <= *hi)
+            };
+            let mut n = 0;
+            for s in world
+                .obstacles()
+                .filter(|s| s.class == ObstacleClass::Building)
+            {
+                n += 1;
+                for axis in 0..2 {
+                    let (lo, hi) = (
+                        s.position[axis] - s.half_extents[axis],
+                        s.position[axis] + s.half_extents[axis],
+                    );
+                    let (b_lo, b_hi) = block(s.position[axis])
+                        .unwrap_or_else(|| panic!("seed {seed}: building {} on a street", s.id));
+                    // rapier holds poses in f32: allow its rounding.
+                    assert!(
+                        lo >= b_lo + cfg.setback_m - 1e-4 && hi <= b_hi - cfg.setback_m + 1e-4,
+                        "seed {seed}: building {} spans [{lo}, {hi}] in block [{b_lo}, {b_hi}]",
+                        s.id
+                    );
+                }
+                let height = 2.0 * s.half_extents[2];
+                assert!(
+                    (cfg.building_height_min_m..=cfg.building_height_max_m).contains(&height),
+                    "seed {seed}: building {} is {height} m tall",
+                    s.id
+                );
+                assert!(
+                    (s.position[2] - s.half_extents[2]).abs() < 1e-4,
+                    "on the ground"
+                );
+            }
+            assert_eq!(n, g.blocks * g.blocks * 9);
+        }
+    }
+
+    #[test]
+    fn vehicles_and_uavs_start_on_a_street() {
+        let cfg = WorldConfig {
+            vehicle_count: 20,
+            uav_count: 20,
+            ..WorldConfig::default()
+        };
+        let world = World::generate(&cfg, &route(&cfg), 11).expect("world");
+        let g = *world.street_grid();
+        for s in world
+            .obstacles()
+            .filter(|s| matches!(s.class, ObstacleClass::Vehicle | ObstacleClass::Uav))
+        {
+            // The coordinate across the street lies within the street.
+            let across = g
+                .nearest_street(s.position[0])
+                .1
+                .min(g.nearest_street(s.position[1]).1);
+            assert!(
+                across <= 0.5 * cfg.street_width_m,
+                "{:?} {} at {:?} is {across} m from any centerline",
+                s.class,
+                s.id,
+                s.position
+            );
+            // At t = 0 either parked past a street end, or already driving along the
+            // street at a speed of its class.
+            let speed = dot(s.velocity, s.velocity).sqrt();
+            if speed == 0.0 {
+                let along = s.position[0].abs().max(s.position[1].abs());
+                assert!(
+                    along >= 0.5 * g.extent_m + MOVER_MARGIN_M - 1e-3,
+                    "{:?}",
+                    s.position
+                );
+            } else {
+                let (lo, hi) = match s.class {
+                    ObstacleClass::Vehicle => {
+                        (cfg.vehicle_speed_min_mps, cfg.vehicle_speed_max_mps)
+                    }
+                    _ => (cfg.uav_speed_min_mps, cfg.uav_speed_max_mps),
+                };
+                assert!(speed >= lo - 1e-9 && speed <= hi + 1e-9, "{speed}");
+                assert_eq!(
+                    s.velocity.iter().filter(|v| **v != 0.0).count(),
+                    1,
+                    "along an axis"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn falling_objects_park_above_a_point_of_the_route() {
+        let cfg = WorldConfig {
+            falling_object_count: 12,
+            ..WorldConfig::default()
+        };
+        let r = route(&cfg);
+        let world = World::generate(&cfg, &r, 5).expect("world");
+        let mut n = 0;
+        for s in world
+            .obstacles()
+            .filter(|s| s.class == ObstacleClass::FallingObject)
+        {
+            n += 1;
+            let (point, distance) = world.falling_object_release_rule(s.id).expect("falling");
+            assert_eq!(
+                world.falling_object_released_at(s.id).expect("falling"),
+                None
+            );
+            // The release point is on the route, past the start of the encounters.
+            let arc = r.closest_arc_m(point);
+            assert!(arc >= cfg.encounter_start_arc_m - 1e-9, "arc {arc}");
+            let on_route = r.point_at_arc(arc).0;
+            assert!(sub(on_route, point).iter().all(|d| d.abs() < 1e-9));
+            assert!((cfg.release_distance_min_m..=cfg.release_distance_max_m).contains(&distance));
+            // Parked above it, within the lateral offset.
+            let d = sub(s.position, point);
+            assert!(
+                d[2] >= cfg.falling_object_height_above_route_min_m - 1e-4
+                    && d[2] <= cfg.falling_object_height_above_route_max_m + 1e-4,
+                "{d:?}"
+            );
+            let lateral = (d[0] * d[0] + d[1] * d[1]).sqrt();
+            assert!(
+                lateral <= cfg.falling_object_lateral_offset_max_m + 1e-4,
+                "{d:?}"
+            );
+        }
+        assert_eq!(n, 12);
+    }
+
+    #[test]
+    fn route_nodes_are_the_intersections_along_the_route() {
+        let cfg = WorldConfig::default();
+        let grid = StreetGrid::from_validated(&cfg);
+        // Along the street y = 0 from x = -128 to 128, then north to y = 64.
+        let r = PatrolRoute::new(vec![
+            [-128.0, 0.0, 10.0],
+            [128.0, 0.0, 10.0],
+            [128.0, 64.0, 10.0],
+        ])
+        .expect("route");
+        let nodes = route_nodes(&r, &grid);
+        let arcs: Vec<f64> = nodes.iter().map(|n| n.arc_m).collect();
+        // The start is no node; streets every 64 m, the corner and the end included.
+        assert_eq!(arcs, [64.0, 128.0, 192.0, 256.0, 320.0]);
+        assert_eq!(nodes[3].point, [128.0, 0.0, 10.0]);
+        assert_eq!(nodes[3].tangent, [1.0, 0.0, 0.0]);
+        assert_eq!(nodes[4].point, [128.0, 64.0, 10.0]);
+        assert_eq!(nodes[4].tangent, [0.0, 1.0, 0.0]);
+    }
+}

@@ -252,3 +252,117 @@ fn xyzw(q: Rotation) -> [f64; 4] {
 fn yaw_rotation(dir: [f64; 3]) -> Rotation {
     Rotation::from_rotation_z(dir[1].atan2(dir[0]) as f32)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::world::route::PatrolRoute;
+
+    const HULL: [f64; 3] = [0.25, 0.25, 0.125];
+
+    #[test]
+    fn a_step_needs_usable_times_and_advances_the_clock() {
+        let route = PatrolRoute::new(vec![[-100.0, 0.0, 10.0], [100.0, 0.0, 10.0]]).expect("route");
+        let mut world = World::generate(&WorldConfig::empty(), &route, 1).expect("world");
+        assert_eq!(world.time_s(), 0.0);
+        assert_eq!(world.gravity_mps2(), [0.0, 0.0, -9.81]);
+        for (t, dt) in [
+            (f64::NAN, 0.01),
+            (0.0, 0.0),
+            (0.0, -0.01),
+            (0.0, 1.5),
+            (0.0, f64::NAN),
+        ] {
+            assert!(
+                matches!(world.step(t, dt), Err(Error::InvalidArgument(_))),
+                "t {t}, dt {dt}"
+            );
+        }
+        assert_eq!(world.time_s(), 0.0, "a refused step changes nothing");
+        world.step(2.0, 0.5).expect("step");
+        assert_eq!(world.time_s(), 2.5);
+    }
+
+    #[test]
+    fn movers_follow_their_schedule() {
+        let cfg = WorldConfig {
+            vehicle_count: 10,
+            uav_count: 10,
+            ..WorldConfig::empty()
+        };
+        let route = PatrolRoute::along_streets(&cfg, 400.0, 10.0, 6).expect("route");
+        let mut world = World::generate(&cfg, &route, 6).expect("world");
+        let dt = 0.05;
+        let mut moved = 0;
+        for k in 0..400 {
+            world.step(f64::from(k) * dt, dt).expect("step");
+            if k % 100 != 99 {
+                continue;
+            }
+            let t = world.time_s();
+            for (o, s) in world.obstacles.iter().zip(world.obstacles()) {
+                let Motion::Mover(path) = o.motion else {
+                    panic!("{:?} {} is no mover", o.class, o.id);
+                };
+                // Poses go through rapier's f32.
+                let p = path.position(t);
+                assert!(
+                    sub(s.position, p)
+                        .iter()
+                        .all(|d| d.abs() < 1e-3 * (1.0 + p[0].abs() + p[1].abs())),
+                    "{:?} {} at t = {t}: {:?} vs the schedule's {p:?}",
+                    o.class,
+                    o.id,
+                    s.position
+                );
+                assert_eq!(s.velocity, path.velocity(t));
+                moved += usize::from(s.velocity != [0.0; 3]);
+            }
+        }
+        assert!(moved > 0, "no mover was ever under way");
+    }
+
+    #[test]
+    fn a_falling_object_is_released_when_a_uav_comes_close() {
+        let cfg = WorldConfig {
+            falling_object_count: 1,
+            ..WorldConfig::empty()
+        };
+        let route = PatrolRoute::new(vec![[-100.0, 0.0, 10.0], [100.0, 0.0, 10.0]]).expect("route");
+        let mut world = World::generate(&cfg, &route, 3).expect("world");
+        let (point, distance) = world.falling_object_release_rule(0).expect("rule");
+        let z0 = world.obstacles().next().expect("object").position[2];
+        let uav = world
+            .insert_uav(1.0, HULL, [point[0] - distance - 0.5, point[1], point[2]])
+            .expect("uav");
+        world.step(0.0, 0.01).expect("step");
+        assert_eq!(world.events(), [], "out of reach");
+        assert_eq!(world.falling_object_released_at(0).expect("object"), None);
+        // Judged at the start of the step, on the UAV's position then.
+        world
+            .set_uav_position(uav, [point[0] - distance + 0.01, point[1], point[2]])
+            .expect("uav");
+        world.step(0.01, 0.01).expect("step");
+        assert_eq!(world.events(), [WorldEvent::Released { id: 0, t_s: 0.01 }]);
+        assert_eq!(
+            world.falling_object_released_at(0).expect("object"),
+            Some(0.01)
+        );
+        // Once: releasing again changes nothing, and the next step has no event.
+        world.release_falling_object(0).expect("object");
+        world.step(0.02, 0.01).expect("step");
+        assert_eq!(world.events(), []);
+        assert_eq!(
+            world.falling_object_released_at(0).expect("object"),
+            Some(0.01)
+        );
+        for k in 3..50 {
+            world.step(f64::from(k) * 0.01, 0.01).expect("step");
+        }
+        let s = world.obstacles().next().expect("object");
+        assert!(
+            s.position[2] < z0 - 1.0 && s.velocity[2] < -4.0,
+            "{s:?} from z {z0}"
+        );
+    }
+}

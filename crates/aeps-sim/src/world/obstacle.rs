@@ -314,3 +314,166 @@ impl World {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::world::WorldConfig;
+    use crate::world::route::PatrolRoute;
+
+    fn empty_world() -> World {
+        let route = PatrolRoute::new(vec![[-100.0, 0.0, 10.0], [100.0, 0.0, 10.0]]).expect("route");
+        World::generate(&WorldConfig::empty(), &route, 1).expect("world")
+    }
+
+    #[test]
+    fn a_mover_runs_between_its_street_ends() {
+        let path = MoverPath {
+            anchor: [0.0, 5.0, 1.0],
+            dir: [1.0, 0.0, 0.0],
+            speed_mps: 4.0,
+            t_meet_s: 10.0,
+            u_min: -20.0,
+            u_max: 8.0,
+        };
+        // Parked at the start until 5 s, at the anchor at 10 s, stopped from 12 s.
+        assert_eq!(path.position(0.0), [-20.0, 5.0, 1.0]);
+        assert_eq!(path.velocity(0.0), [0.0; 3]);
+        assert_eq!(path.position(7.5), [-10.0, 5.0, 1.0]);
+        assert_eq!(path.velocity(7.5), [4.0, 0.0, 0.0]);
+        assert_eq!(path.position(10.0), [0.0, 5.0, 1.0]);
+        assert_eq!(path.position(12.0), [8.0, 5.0, 1.0]);
+        assert_eq!(path.velocity(12.0), [0.0; 3], "at the end");
+        assert_eq!(path.position(100.0), [8.0, 5.0, 1.0]);
+        assert_eq!(path.travel(3.0), -20.0);
+    }
+
+    #[test]
+    fn inserted_boxes_move_as_their_class() {
+        let mut world = empty_world();
+        let house = world
+            .insert_box(
+                ObstacleClass::Building,
+                [0.0, 0.0, 5.0],
+                [1.0, 1.0, 5.0],
+                [3.0, 0.0, 0.0],
+            )
+            .expect("building");
+        let car = world
+            .insert_box(
+                ObstacleClass::Vehicle,
+                [0.0, 10.0, 1.0],
+                [2.0, 1.0, 1.0],
+                [0.0, 4.0, 0.0],
+            )
+            .expect("vehicle");
+        let bin = world
+            .insert_box(
+                ObstacleClass::FallingObject,
+                [5.0, 0.0, 20.0],
+                [0.5; 3],
+                [2.0, 0.0, 0.0],
+            )
+            .expect("falling object");
+        assert_eq!((house, car, bin), (0, 1, 2), "ids in insertion order");
+        assert_eq!(world.obstacle_count(), 3);
+        let states: Vec<_> = world.obstacles().collect();
+        assert_eq!(states[1].class, ObstacleClass::Vehicle);
+        assert_eq!(states[1].half_extents, [2.0, 1.0, 1.0]);
+        // A vehicle faces its direction of travel (a quarter turn to +y).
+        let h = std::f64::consts::FRAC_1_SQRT_2;
+        assert!(
+            states[1]
+                .rotation
+                .iter()
+                .zip([0.0, 0.0, h, h])
+                .all(|(a, b)| (a - b).abs() < 1e-6)
+        );
+        for k in 0..50 {
+            world.step(f64::from(k) * 0.02, 0.02).expect("step");
+        }
+        let states: Vec<_> = world.obstacles().collect();
+        // The building ignores its velocity.
+        assert_eq!(states[0].position, [0.0, 0.0, 5.0]);
+        assert_eq!(states[0].velocity, [0.0; 3]);
+        // The vehicle drives 4 m in 1 s, at a constant 4 m/s.
+        assert!(
+            (states[1].position[1] - 14.0).abs() < 1e-4,
+            "{:?}",
+            states[1]
+        );
+        assert_eq!(states[1].velocity, [0.0, 4.0, 0.0]);
+        // A falling object is inserted released (its fall: see the ignored test below).
+        assert_eq!(
+            world.falling_object_released_at(bin).expect("bin"),
+            Some(0.0)
+        );
+        assert_eq!(
+            world.falling_object_release_rule(bin).expect("bin"),
+            ([5.0, 0.0, 20.0], 0.0)
+        );
+    }
+
+    #[test]
+    #[ignore = "known bug: a falling object added with insert_box never moves (rapier does \
+                not simulate the new dynamic body); fixing it is not a pure refactor"]
+    fn an_inserted_falling_object_falls() {
+        let mut world = empty_world();
+        let bin = world
+            .insert_box(
+                ObstacleClass::FallingObject,
+                [5.0, 0.0, 20.0],
+                [0.5; 3],
+                [1.0, 0.0, 0.0],
+            )
+            .expect("falling object");
+        for k in 0..50 {
+            world.step(f64::from(k) * 0.02, 0.02).expect("step");
+        }
+        let s = world.obstacles().nth(bin as usize).expect("bin");
+        // x = 5 + 1 m/s x 1 s, z = 20 - g t^2 / 2 (to the integrator's discretisation).
+        assert!((s.position[0] - 6.0).abs() < 1e-2, "{s:?}");
+        assert!((s.position[2] - (20.0 - 0.5 * 9.81)).abs() < 0.1, "{s:?}");
+    }
+
+    #[test]
+    fn bad_boxes_are_refused() {
+        let mut world = empty_world();
+        let class = ObstacleClass::Building;
+        for (center, half, velocity) in [
+            ([f64::NAN, 0.0, 1.0], [1.0; 3], [0.0; 3]),
+            ([0.0, 0.0, 1.0], [1.0; 3], [0.0, f64::INFINITY, 0.0]),
+            ([0.0, 0.0, 1.0], [0.0, 1.0, 1.0], [0.0; 3]),
+            ([0.0, 0.0, 1.0], [1.0, 1.0, 1000.5], [0.0; 3]),
+            ([0.0, 0.0, 1.0], [1.0, -1.0, 1.0], [0.0; 3]),
+        ] {
+            assert!(
+                matches!(
+                    world.insert_box(class, center, half, velocity),
+                    Err(Error::InvalidArgument(_))
+                ),
+                "{center:?} {half:?} {velocity:?}"
+            );
+        }
+        assert_eq!(world.obstacle_count(), 0);
+    }
+
+    #[test]
+    fn falling_object_queries_refuse_other_obstacles() {
+        let mut world = empty_world();
+        let car = world
+            .insert_box(ObstacleClass::Vehicle, [0.0, 0.0, 1.0], [1.0; 3], [0.0; 3])
+            .expect("vehicle");
+        for id in [car, 7] {
+            assert!(
+                matches!(world.release_falling_object(id), Err(Error::UnknownObstacle(i)) if i == id)
+            );
+            assert!(
+                matches!(world.falling_object_released_at(id), Err(Error::UnknownObstacle(i)) if i == id)
+            );
+            assert!(
+                matches!(world.falling_object_release_rule(id), Err(Error::UnknownObstacle(i)) if i == id)
+            );
+        }
+    }
+}

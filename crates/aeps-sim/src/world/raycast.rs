@@ -194,3 +194,125 @@ fn unit_ray(origin: [f64; 3], dir: [f64; 3], max_range_m: f64) -> Option<[f64; 3
     }
     Some([dir[0] / n, dir[1] / n, dir[2] / n])
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::seeds::Stream;
+    use crate::seeds::noise::uniform;
+    use crate::world::WorldConfig;
+    use crate::world::route::PatrolRoute;
+
+    #[test]
+    fn the_fast_caster_agrees_with_rapier() {
+        let cfg = WorldConfig {
+            vehicle_count: 20,
+            uav_count: 10,
+            ..WorldConfig::default()
+        };
+        let route = PatrolRoute::along_streets(&cfg, 400.0, 10.0, 2).expect("route");
+        let mut world = World::generate(&cfg, &route, 2).expect("world");
+        // An inserted UAV on the route, which neither caster sees.
+        world
+            .insert_uav(1.0, [0.25, 0.25, 0.125], route.point_at_arc(0.0).0)
+            .expect("uav");
+        // Let the movers drive in, then cast from points of the route.
+        for k in 0..600 {
+            world.step(f64::from(k) * 0.02, 0.02).expect("step");
+        }
+        let (mut hits, mut dynamic_hits) = (0, 0);
+        for k in 0..400u64 {
+            let u = |a| uniform(9, Stream::World, k, a);
+            let (o, _) = route.point_at_arc(u(0) * route.length_m());
+            let dir = [u(1) - 0.5, u(2) - 0.5, u(3) - 0.7];
+            let fast = world.cast_ray(o, dir, 80.0);
+            let reference = world.cast_ray_rapier(o, dir, 80.0);
+            match (fast, reference) {
+                (None, None) => {}
+                (Some(a), Some(b)) => {
+                    // Rapier works in f32.
+                    assert!(
+                        (a.distance_m - b.distance_m).abs() < 1e-3 * a.distance_m.max(1.0),
+                        "ray {k}: {a:?} vs {b:?}"
+                    );
+                    assert_eq!(a.obstacle, b.obstacle, "ray {k}: {a:?} vs {b:?}");
+                    hits += 1;
+                    dynamic_hits += usize::from(
+                        a.obstacle
+                            .is_some_and(|id| world.obstacles[id as usize].class.is_dynamic()),
+                    );
+                }
+                other => panic!("ray {k}: {other:?}"),
+            }
+        }
+        assert!(hits > 250, "{hits} hits of 400");
+        assert!(dynamic_hits > 0, "no ray hit a moving obstacle");
+    }
+
+    #[test]
+    fn rays_meet_the_ground_and_ignore_inserted_uavs() {
+        let route = PatrolRoute::new(vec![[-100.0, 0.0, 10.0], [100.0, 0.0, 10.0]]).expect("route");
+        let mut world = World::generate(&WorldConfig::empty(), &route, 1).expect("world");
+        world
+            .insert_uav(1.0, [0.5; 3], [0.0, 0.0, 2.0])
+            .expect("uav");
+        for cast in [World::cast_ray, World::cast_ray_rapier] {
+            // Straight down through the UAV, not unit length: 4 m to the ground.
+            let hit = cast(&world, [0.0, 0.0, 4.0], [0.0, 0.0, -3.0], 10.0).expect("ground");
+            assert_eq!(hit.obstacle, None);
+            assert!((hit.distance_m - 4.0).abs() < 1e-6, "{hit:?}");
+            assert_eq!(cast(&world, [0.0, 0.0, 4.0], [0.0, 0.0, -1.0], 3.9), None);
+            assert_eq!(cast(&world, [0.0, 0.0, 4.0], [1.0, 0.0, 0.0], 50.0), None);
+        }
+        let id = world
+            .insert_box(
+                ObstacleClass::Building,
+                [10.0, 0.0, 5.0],
+                [1.0, 1.0, 5.0],
+                [0.0; 3],
+            )
+            .expect("building");
+        let hit = world.cast_ray([0.0, 0.0, 4.0], [1.0, 0.0, 0.0], 50.0);
+        assert_eq!(
+            hit,
+            Some(RayHit {
+                distance_m: 9.0,
+                obstacle: Some(id)
+            })
+        );
+        // Below the ground, a ray is inside solid ground.
+        assert_eq!(
+            world.cast_ray([0.0, 0.0, -1.0], [1.0, 0.0, 0.0], 50.0),
+            Some(RayHit {
+                distance_m: 0.0,
+                obstacle: None
+            })
+        );
+    }
+
+    #[test]
+    fn unusable_rays_are_refused() {
+        let o = [0.0, 0.0, 5.0];
+        assert_eq!(unit_ray(o, [0.0; 3], 10.0), None);
+        assert_eq!(unit_ray(o, [f64::NAN, 0.0, 1.0], 10.0), None);
+        assert_eq!(unit_ray(o, [f64::INFINITY, 0.0, 1.0], 10.0), None);
+        assert_eq!(unit_ray([f64::NAN, 0.0, 0.0], [1.0, 0.0, 0.0], 10.0), None);
+        assert_eq!(unit_ray(o, [1.0, 0.0, 0.0], 0.0), None);
+        assert_eq!(unit_ray(o, [1.0, 0.0, 0.0], f64::NAN), None);
+        assert_eq!(unit_ray(o, [0.0, 3.0, 4.0], 10.0), Some([0.0, 0.6, 0.8]));
+    }
+
+    #[test]
+    fn quaternion_axes_are_the_rotated_frame() {
+        assert_eq!(
+            quat_axes(Rotation::IDENTITY),
+            [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
+        );
+        // A quarter turn about z: x goes to y, y to -x.
+        let axes = quat_axes(Rotation::from_rotation_z(std::f32::consts::FRAC_PI_2));
+        let expected = [[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 1.0]];
+        for (a, e) in axes.iter().flatten().zip(expected.iter().flatten()) {
+            assert!((a - e).abs() < 1e-6, "{axes:?}");
+        }
+    }
+}

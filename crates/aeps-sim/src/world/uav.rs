@@ -167,3 +167,138 @@ impl World {
         Ok(xyzw(*self.uav_body(h)?.rotation()))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::world::WorldConfig;
+    use crate::world::route::PatrolRoute;
+
+    const HULL: [f64; 3] = [0.25, 0.25, 0.125];
+
+    fn empty_world() -> World {
+        let route = PatrolRoute::new(vec![[-100.0, 0.0, 10.0], [100.0, 0.0, 10.0]]).expect("route");
+        World::generate(&WorldConfig::empty(), &route, 1).expect("world")
+    }
+
+    #[test]
+    fn a_uav_holds_what_it_is_set_to() {
+        let mut world = empty_world();
+        let a = world.insert_uav(1.0, HULL, [0.0, 0.0, 5.0]).expect("uav");
+        let b = world.insert_uav(1.0, HULL, [10.0, 0.0, 5.0]).expect("uav");
+        assert_eq!((a.index(), b.index()), (0, 1));
+        world
+            .set_uav_position(b, [1.5, -2.0, 7.25])
+            .expect("position");
+        world
+            .set_uav_velocity(b, [0.5, 0.25, -1.0])
+            .expect("velocity");
+        assert_eq!(world.uav_position(b).expect("b"), [1.5, -2.0, 7.25]);
+        assert_eq!(world.uav_velocity(b).expect("b"), [0.5, 0.25, -1.0]);
+        assert_eq!(world.uav_position(a).expect("a"), [0.0, 0.0, 5.0]);
+        // Attitudes are normalised.
+        world
+            .set_uav_rotation(b, [0.0, 0.0, 0.0, 2.0])
+            .expect("rotation");
+        assert_eq!(world.uav_rotation(b).expect("b"), [0.0, 0.0, 0.0, 1.0]);
+        world
+            .set_uav_rotation(b, [0.0, 0.0, 3.0, 4.0])
+            .expect("rotation");
+        let q = world.uav_rotation(b).expect("b");
+        assert!(
+            (q[2] - 0.6).abs() < 1e-6 && (q[3] - 0.8).abs() < 1e-6,
+            "{q:?}"
+        );
+    }
+
+    #[test]
+    fn a_force_against_gravity_holds_a_uav_aloft() {
+        let mut world = empty_world();
+        let (m, g) = (2.0, world.config().gravity_mps2);
+        let hover = world.insert_uav(m, HULL, [0.0, 0.0, 5.0]).expect("uav");
+        let drop = world.insert_uav(m, HULL, [5.0, 0.0, 5.0]).expect("uav");
+        // Set once, held for every following step: 1 s of steps.
+        world
+            .set_uav_force(hover, [0.0, 0.0, m * g])
+            .expect("force");
+        world.set_uav_force(drop, [0.0; 3]).expect("force");
+        for k in 0..100 {
+            world.step(f64::from(k) * 0.01, 0.01).expect("step");
+        }
+        let z = world.uav_position(hover).expect("hover")[2];
+        assert!((z - 5.0).abs() < 1e-3, "hovering UAV at {z}");
+        let v = world.uav_velocity(drop).expect("drop")[2];
+        assert!((v + g).abs() < 1e-3, "free fall at {v} m/s after 1 s");
+    }
+
+    #[test]
+    #[ignore = "known bug: an inserted UAV stays still (rapier does not simulate it) until \
+                a force is set; fixing it is not a pure refactor"]
+    fn an_inserted_uav_falls_before_any_force_is_set() {
+        let mut world = empty_world();
+        let uav = world.insert_uav(1.0, HULL, [0.0, 0.0, 5.0]).expect("uav");
+        for k in 0..100 {
+            world.step(f64::from(k) * 0.01, 0.01).expect("step");
+        }
+        let v = world.uav_velocity(uav).expect("uav")[2];
+        assert!(v < -9.0, "still at {v} m/s after 1 s under gravity");
+    }
+
+    #[test]
+    fn bad_uav_input_is_refused() {
+        let mut world = empty_world();
+        let ok = [0.0, 0.0, 5.0];
+        for (mass, half, p) in [
+            (0.0, HULL, ok),
+            (f64::NAN, HULL, ok),
+            (1e5, HULL, ok),
+            (1.0, [0.0, 0.25, 0.125], ok),
+            (1.0, [0.25, 0.25, 11.0], ok),
+            (1.0, HULL, [0.0, f64::NAN, 5.0]),
+        ] {
+            assert!(
+                matches!(
+                    world.insert_uav(mass, half, p),
+                    Err(Error::InvalidArgument(_))
+                ),
+                "{mass} {half:?} {p:?}"
+            );
+        }
+        let h = world.insert_uav(1.0, HULL, ok).expect("uav");
+        assert_eq!(h.index(), 0, "refused UAVs take no handle");
+        let nan = [f64::NAN, 0.0, 0.0];
+        assert!(matches!(
+            world.set_uav_force(h, nan),
+            Err(Error::InvalidArgument(_))
+        ));
+        assert!(matches!(
+            world.set_uav_position(h, nan),
+            Err(Error::InvalidArgument(_))
+        ));
+        assert!(matches!(
+            world.set_uav_velocity(h, nan),
+            Err(Error::InvalidArgument(_))
+        ));
+        assert!(matches!(
+            world.set_uav_rotation(h, [0.0; 4]),
+            Err(Error::InvalidArgument(_))
+        ));
+        let unknown = UavHandle(1);
+        assert!(matches!(
+            world.uav_position(unknown),
+            Err(Error::UnknownUav(1))
+        ));
+        assert!(matches!(
+            world.uav_velocity(unknown),
+            Err(Error::UnknownUav(1))
+        ));
+        assert!(matches!(
+            world.uav_rotation(unknown),
+            Err(Error::UnknownUav(1))
+        ));
+        assert!(matches!(
+            world.set_uav_position(unknown, ok),
+            Err(Error::UnknownUav(1))
+        ));
+    }
+}
