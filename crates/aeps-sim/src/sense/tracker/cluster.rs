@@ -276,3 +276,84 @@ impl ScanClusters {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The clusters of `points` as `(count, count in static cells, sum)`, in order.
+    fn clusters(points: &[[f64; 3]], static_cells: &CellSet) -> Vec<(u32, u32, [f64; 3])> {
+        let mut scan = ScanClusters::default();
+        scan.build(&TrackerConfig::default(), static_cells, points);
+        scan.clusters
+            .iter()
+            .map(|c| (c.count, c.in_static, c.sum))
+            .collect()
+    }
+
+    #[test]
+    fn cells_that_touch_form_one_cluster() {
+        // Cells of 2 x 2 x 2.5 m: (0,0,0) and (1,1,1) touch by a corner, (3,0,0) is
+        // alone, and the ground return and the NaN are dropped.
+        let points = [
+            [7.5, 0.5, 1.0],
+            [0.5, 0.5, 1.0],
+            [2.5, 2.5, 3.0],
+            [1.0, 0.1, 0.1],
+            [f64::NAN, 0.0, 1.0],
+            [0.7, 0.5, 1.2],
+        ];
+        let found = clusters(&points, &CellSet::default());
+        // Numbered by their first cell in point order: the lone cell first.
+        assert_eq!(
+            found,
+            [
+                (1, 0, [7.5, 0.5, 1.0]),
+                (3, 0, [0.5 + 2.5 + 0.7, 0.5 + 2.5 + 0.5, 1.0 + 3.0 + 1.2])
+            ]
+        );
+    }
+
+    #[test]
+    fn a_sparse_scan_clusters_as_a_dense_one() {
+        // The same two blobs, once close together (a dense grid) and once with a far
+        // point that makes the grid too large (a hash map).
+        let blobs = [
+            [0.5, 0.5, 1.0],
+            [2.5, 0.5, 1.0],
+            [10.5, 0.5, 1.0],
+            [10.5, 2.5, 3.5],
+        ];
+        let mut sparse = blobs.to_vec();
+        sparse.push([9.0e5, 9.0e5, 1.0]);
+        let dense = clusters(&blobs, &CellSet::default());
+        let hashed = clusters(&sparse, &CellSet::default());
+        assert_eq!(dense.len(), 2);
+        assert_eq!(&hashed[..2], &dense[..]);
+        assert_eq!(hashed[2].0, 1, "the far point is its own cluster");
+    }
+
+    #[test]
+    fn points_in_remembered_cells_are_counted() {
+        let mut remembered = CellSet::default();
+        remembered.insert((0, 0, 0));
+        let found = clusters(
+            &[[0.5, 0.5, 1.0], [1.5, 0.5, 1.0], [2.5, 0.5, 1.0]],
+            &remembered,
+        );
+        assert_eq!(found.len(), 1);
+        assert_eq!((found[0].0, found[0].1), (3, 2));
+    }
+
+    #[test]
+    fn cell_keys_floor_each_coordinate() {
+        let cfg = TrackerConfig::default();
+        assert_eq!(cell_key(&cfg, [0.0, 1.99, 2.49]), (0, 0, 0));
+        assert_eq!(cell_key(&cfg, [-0.01, 2.0, 2.5]), (-1, 1, 1));
+        assert_eq!(cell_key(&cfg, [-4.0, -4.01, -2.5]), (-2, -3, -1));
+        assert_eq!(
+            cell_key(&cfg, [1e30, -1e30, 0.0]),
+            (1_000_000_000, -1_000_000_000, 0)
+        );
+    }
+}

@@ -154,3 +154,81 @@ pub(super) fn fit(h: &History, cfg: &TrackerConfig) -> ([f64; 3], [f64; 3]) {
     }
     (pos, vel)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn history(samples: impl Iterator<Item = (f64, [f64; 3])>, window: usize) -> History {
+        let mut h: Option<History> = None;
+        for (t, p) in samples {
+            match &mut h {
+                None => h = Some(History::new(t, p, [0.0; 2], [0.5; 3])),
+                Some(h) => h.push(t, p, [0.0; 2], [0.5; 3], window),
+            }
+        }
+        h.expect("a sample")
+    }
+
+    #[test]
+    fn a_line_gives_the_newest_position_and_the_velocity() {
+        let cfg = TrackerConfig::default();
+        let h = history(
+            (0..15).map(|k| {
+                let t = f64::from(k) * 0.1;
+                (t, [1.0 + 2.0 * t, -3.0 * t, 5.0])
+            }),
+            15,
+        );
+        let (p, v) = fit(&h, &cfg);
+        for (a, b) in p.iter().zip([1.0 + 2.0 * 1.4, -3.0 * 1.4, 5.0]) {
+            assert!((a - b).abs() < 1e-9, "{p:?}");
+        }
+        for (a, b) in v.iter().zip([2.0, -3.0, 0.0]) {
+            assert!((a - b).abs() < 1e-9, "{v:?}");
+        }
+        // One sample: its position, no velocity.
+        let one = history(std::iter::once((0.0, [1.0, 2.0, 3.0])), 15);
+        assert_eq!(fit(&one, &cfg), ([1.0, 2.0, 3.0], [0.0; 3]));
+    }
+
+    #[test]
+    fn a_fall_is_fitted_by_a_parabola() {
+        let cfg = TrackerConfig::default();
+        let g = 9.81;
+        let h = history(
+            (0..15).map(|k| {
+                let t = f64::from(k) * 0.1;
+                (t, [0.0, 0.0, 20.0 - 0.5 * g * t * t])
+            }),
+            15,
+        );
+        let (p, v) = fit(&h, &cfg);
+        // At t = 1.4 s: z = 20 - g t^2 / 2 and vz = -g t, not the line's mean slope.
+        assert!((p[2] - (20.0 - 0.5 * g * 1.96)).abs() < 1e-6, "{p:?}");
+        assert!((v[2] + g * 1.4).abs() < 1e-6, "{v:?}");
+    }
+
+    #[test]
+    fn the_window_keeps_the_newest_samples() {
+        let cfg = TrackerConfig::default();
+        // A stop: moving at 1 m/s, then still; a window of 4 sees only the stillness.
+        let h = history(
+            (0..12).map(|k| {
+                let t = f64::from(k) * 0.1;
+                (t, [t.min(0.5), 0.0, 1.0])
+            }),
+            4,
+        );
+        let (p, v) = fit(&h, &cfg);
+        assert_eq!(h.iter().count(), 4);
+        assert!(
+            (p[0] - 0.5).abs() < 1e-12 && v[0].abs() < 1e-12,
+            "{p:?} {v:?}"
+        );
+        // Popping the newest sample leaves the one before it newest.
+        let mut h = h;
+        h.pop();
+        assert_eq!(h.iter().next().map(|s| s.0), Some(1.0));
+    }
+}
