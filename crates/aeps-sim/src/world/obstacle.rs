@@ -24,7 +24,8 @@ pub enum ObstacleClass {
 }
 
 impl ObstacleClass {
-    /// Index of this class in [`Clearance::per_class`] (0 is the ground).
+    /// Index of this class in [`Clearance::per_class`](super::Clearance::per_class) (0 is
+    /// the ground).
     #[must_use]
     pub const fn clearance_index(self) -> usize {
         match self {
