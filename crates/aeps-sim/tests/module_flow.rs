@@ -96,7 +96,9 @@ fn root_reexports(lib: &str) -> BTreeMap<String, String> {
         let Some((module, items)) = rest.split_once("::") else {
             continue;
         };
-        let items = items.trim_end_matches(';').trim_matches(|c| c == '{' || c == '}');
+        let items = items
+            .trim_end_matches(';')
+            .trim_matches(|c| c == '{' || c == '}');
         for item in items.split(',') {
             out.insert(item.trim().to_string(), module.trim().to_string());
         }
