@@ -71,6 +71,18 @@ impl ProfileView<'_> {
     }
 }
 
+/// The reserve a strategy keeps against prediction error: the predicted deficit is
+/// taken at `sigma` standard deviations above the mean, and `energy_j` more is kept
+/// in the capacitor. The planner's power gate and the pre-charge target read the same
+/// reserve ([`EnergyStrategy::reserve`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Reserve {
+    /// Predictive standard deviations added to each knot's mean.
+    pub sigma: f64,
+    /// Energy kept above the predicted deficit (J, at the bus).
+    pub energy_j: f64,
+}
+
 /// An energy-management strategy.
 pub trait EnergyStrategy {
     /// A short name for logs.
@@ -92,6 +104,21 @@ pub trait EnergyStrategy {
         profile: &ProfileView<'_>,
         lead_time_s: f64,
     ) -> f64;
+    /// The same projection as if the strategy did not pre-charge: the counterfactual
+    /// of the no-pre-charge ablation at the same state (default: the projection
+    /// itself, for a strategy that never pre-charges).
+    fn projected_without_precharge_j(
+        &self,
+        bus: &BusState,
+        profile: &ProfileView<'_>,
+        lead_time_s: f64,
+    ) -> f64 {
+        self.projected_capacitor_energy_j(bus, profile, lead_time_s)
+    }
+    /// The reserve kept against prediction error (default: none).
+    fn reserve(&self) -> Reserve {
+        Reserve::default()
+    }
 }
 
 /// Parameters of the rule-based strategy.
@@ -332,6 +359,27 @@ impl EnergyStrategy for PredictiveStrategy {
             target_j: target,
         };
         project(bus, profile, lead_time_s, |e| me.rate(e, bus))
+    }
+    fn projected_without_precharge_j(
+        &self,
+        bus: &BusState,
+        profile: &ProfileView<'_>,
+        lead_time_s: f64,
+    ) -> f64 {
+        let me = PredictiveStrategy {
+            cfg: PredictiveConfig {
+                precharge: false,
+                ..self.cfg
+            },
+            target_j: 0.0,
+        };
+        project(bus, profile, lead_time_s, |e| me.rate(e, bus))
+    }
+    fn reserve(&self) -> Reserve {
+        Reserve {
+            sigma: self.cfg.reserve_sigma,
+            energy_j: self.cfg.reserve_j,
+        }
     }
 }
 

@@ -299,14 +299,17 @@ impl<M: PowerModel + Send> PowerPredictor for PhysicsPredictor<M> {
     }
 }
 
-/// The oracle predictor (for ablations): the power model on the plan with the
-/// mission's actual wind, and a fixed (default zero) standard deviation.
+/// The oracle predictor: the power model on the plan with the mission's actual
+/// wind, reporting a stated model error `sqrt((relative_error * mean)^2 + std_w^2)`
+/// (default zero: an over-confident oracle).
 #[derive(Clone, Copy, Debug)]
 pub struct OraclePredictor<M, W> {
     model: M,
     wind: W,
-    /// Standard deviation reported (W). Default 0.
+    /// Absolute standard deviation reported (W). Default 0.
     pub std_w: f64,
+    /// Relative standard deviation reported (fraction of the mean). Default 0.
+    pub relative_error: f64,
 }
 
 impl<M: PowerModel, W: WindField> OraclePredictor<M, W> {
@@ -317,6 +320,18 @@ impl<M: PowerModel, W: WindField> OraclePredictor<M, W> {
             model,
             wind,
             std_w: 0.0,
+            relative_error: 0.0,
+        }
+    }
+    /// An oracle that reports the model error of `physics`: its mean is perfect,
+    /// its uncertainty that of the physics predictor.
+    #[must_use]
+    pub fn with_error_of(model: M, wind: W, physics: &PhysicsPredictor<M>) -> Self {
+        OraclePredictor {
+            model,
+            wind,
+            std_w: physics.absolute_error_w,
+            relative_error: physics.relative_error,
         }
     }
 }
@@ -338,9 +353,11 @@ impl<M: PowerModel + Send, W: WindField + Send> PowerPredictor for OraclePredict
                 acceleration: k.acceleration,
                 wind,
             };
+            let mean = self.model.power_w(&s);
+            let r = self.relative_error * mean;
             *o = PowerEstimate {
-                mean_w: self.model.power_w(&s),
-                std_w: self.std_w,
+                mean_w: mean,
+                std_w: sqrt(r * r + self.std_w * self.std_w),
             };
         }
         Ok(summarize(knots, out))
