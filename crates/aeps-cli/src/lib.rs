@@ -3,6 +3,8 @@
 //! A thin binary over the libraries: it parses arguments into validated options, runs
 //! paired missions in parallel ([`run`]), aggregates them ([`stats`]) and writes MCAP
 //! logs ([`mcap_log`]). It owns no physics.
+pub mod columns;
+pub mod csv;
 pub mod mcap_log;
 pub mod merge;
 pub mod report;

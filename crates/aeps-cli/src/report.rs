@@ -18,9 +18,10 @@
 //! rasterizer), no system font is looked up, nothing depends on the clock or the host:
 //! the same run folder gives byte-identical files.
 
+use crate::columns::{TrialRow, metric, mission_id, summary_metrics};
 use crate::mcap_log::TOPIC_POWER;
-use crate::merge::{RunFolder, TrialRow, read_run_folder};
-use crate::run::{METRICS, Summary, metric, table, write_atomic};
+use crate::merge::{RunFolder, read_run_folder};
+use crate::run::{Summary, table, write_atomic};
 use crate::stats::{Estimate, estimate};
 use aeps_sim::mission::{MissionResult, Outcome};
 use aeps_sim::plan::Case;
@@ -168,12 +169,6 @@ pub fn read_power_series(path: &Path) -> Result<PowerSeries> {
         s.predicted_w.push(v(m.predicted_w));
     }
     Ok(s)
-}
-
-/// The name of a mission: its MCAP file name without folder and extension.
-#[must_use]
-pub fn mission_id(trial: u64, case: Case) -> String {
-    format!("trial-{trial:05}-{}", case.name())
 }
 
 /// Parse a mission name: `trial-00000-aeps`, also with `mcap/` and `.mcap` around it.
@@ -870,7 +865,7 @@ fn summary_table_html(s: &Summary) -> String {
         o.push_str(&format!("<th>{} mean [95 % CI]</th>", html_escape(c)));
     }
     o.push_str("<th>AEPS vs normal [95 % CI]</th><th>paper</th></tr></thead>\n<tbody>\n");
-    for m in METRICS {
+    for m in summary_metrics().iter().map(|m| m.name) {
         o.push_str(&format!("<tr><td>{m}</td>"));
         for c in &cases {
             o.push_str(&format!(
@@ -1089,6 +1084,9 @@ pub fn report(opts: &ReportOptions) -> Result<ReportOutcome> {
     }
 
     for (m, label) in DIST_METRICS {
+        let Some(value) = metric(m).map(|m| move |r: &MissionResult| m.value(r)) else {
+            bail!("report: {m} is no metric of trials.csv (a bug)");
+        };
         let strips: Vec<Strip> = folder
             .header
             .cases
@@ -1101,7 +1099,7 @@ pub fn report(opts: &ReportOptions) -> Result<ReportOutcome> {
                     .map(|r| {
                         (
                             r.result.trial,
-                            value(&r.result, m),
+                            value(&r.result),
                             r.result.outcome == Outcome::Success,
                         )
                     })
@@ -1142,14 +1140,6 @@ pub fn report(opts: &ReportOptions) -> Result<ReportOutcome> {
         .collect();
     files.push("report.html".to_string());
     Ok(ReportOutcome { dir, files, notes })
-}
-
-/// A metric of a result, by trials.csv column: the summary metrics and the predictor's MAE.
-fn value(r: &MissionResult, m: &str) -> f64 {
-    match m {
-        "predictor_mae_w" => r.predictor_mae_w,
-        _ => metric(r, m),
-    }
 }
 
 #[cfg(test)]

@@ -1,6 +1,7 @@
 //! `aeps-cli run`: paired normal vs AEPS missions in parallel, the summary in the
 //! paper's terms, and one MCAP per mission.
 
+use crate::columns::{self, RowContext, mcap_name, summary_metrics};
 use crate::mcap_log::{McapLogOptions, McapLogger};
 use crate::stats::{Estimate, Rate, RelativeChange, estimate, paired_relative_change, wilson};
 use aeps_sim::mission::{Ablation, Mission, MissionResult, MissionSpec, Outcome};
@@ -117,58 +118,6 @@ pub struct RunOptions {
     pub model: Option<PathBuf>,
 }
 
-/// The metrics aggregated per case, in summary order.
-pub const METRICS: [&str; 17] = [
-    "safety_min_m",
-    "safety_dynamic_m",
-    "curvature_mean_per_m",
-    "curvature_var",
-    "curvature_max_per_m",
-    "power_mean_w",
-    "power_peak_w",
-    "agility",
-    "duration_s",
-    "duration_success_s",
-    "time_above_p_max_s",
-    "unmet_energy_j",
-    "cap_soc_at_manoeuvre",
-    "encounters",
-    "avoidances",
-    "mode_clearance_mean_m",
-    "mode_speed_mean_mps",
-];
-
-/// A metric's value in a result.
-#[must_use]
-pub fn metric(r: &MissionResult, name: &str) -> f64 {
-    match name {
-        "safety_min_m" => r.safety_min_m,
-        "safety_dynamic_m" => r.safety_dynamic_m,
-        "curvature_mean_per_m" => r.curvature_mean_per_m,
-        "curvature_var" => r.curvature_var,
-        "curvature_max_per_m" => r.curvature_max_per_m,
-        "power_mean_w" => r.power_mean_w,
-        "power_peak_w" => r.power_peak_w,
-        "agility" => r.agility,
-        "duration_s" => r.duration_s,
-        "duration_success_s" => {
-            if r.outcome == Outcome::Success {
-                r.duration_s
-            } else {
-                f64::NAN
-            }
-        }
-        "time_above_p_max_s" => r.time_above_p_max_s,
-        "unmet_energy_j" => r.unmet_energy_j,
-        "cap_soc_at_manoeuvre" => r.cap_soc_at_manoeuvre,
-        "encounters" => f64::from(r.encounters),
-        "avoidances" => f64::from(r.avoidances),
-        "mode_clearance_mean_m" => r.mode_clearance_mean_m,
-        "mode_speed_mean_mps" => r.mode_speed_mean_mps,
-        _ => f64::NAN,
-    }
-}
-
 /// Per-case aggregate.
 #[derive(Clone, Debug, Serialize)]
 pub struct CaseSummary {
@@ -259,12 +208,12 @@ pub fn summarize(
         for r in &rs {
             *outcomes.entry(r.outcome.name().to_string()).or_insert(0) += 1;
         }
-        let metrics = METRICS
+        let metrics = summary_metrics()
             .iter()
             .map(|m| {
                 (
-                    m.to_string(),
-                    estimate(&rs.iter().map(|r| metric(r, m)).collect::<Vec<_>>()),
+                    m.name.to_string(),
+                    estimate(&rs.iter().map(|r| m.value(r)).collect::<Vec<_>>()),
                 )
             })
             .collect();
@@ -286,19 +235,22 @@ pub fn summarize(
             .collect::<std::collections::BTreeSet<_>>()
             .into_iter()
             .collect();
-        for (mi, m) in METRICS.iter().enumerate() {
+        for (mi, m) in summary_metrics().iter().enumerate() {
             let (mut a, mut b) = (Vec::new(), Vec::new());
             for t in &trials {
                 if let (Some(n), Some(x)) = (
                     results.get(&(*t, Case::Normal)),
                     results.get(&(*t, Case::Aeps)),
                 ) {
-                    a.push(metric(n, m));
-                    b.push(metric(x, m));
+                    a.push(m.value(n));
+                    b.push(m.value(x));
                 }
             }
             let seed = sc.master_seed ^ (0xb007 + mi as u64);
-            relative_change.insert(m.to_string(), paired_relative_change(&a, &b, 2000, seed));
+            relative_change.insert(
+                m.name.to_string(),
+                paired_relative_change(&a, &b, 2000, seed),
+            );
         }
     }
     Summary {
@@ -318,105 +270,19 @@ pub fn summarize(
     }
 }
 
-/// Columns of trials.csv.
-pub const CSV_COLUMNS: [&str; 45] = [
-    "trial",
-    "seed",
-    "case",
-    "outcome",
-    "duration_s",
-    "route_length_m",
-    "route_done_m",
-    "safety_min_m",
-    "safety_static_m",
-    "safety_vehicle_m",
-    "safety_falling_m",
-    "safety_uav_m",
-    "safety_dynamic_m",
-    "curvature_mean_per_m",
-    "curvature_var",
-    "curvature_max_per_m",
-    "power_mean_w",
-    "power_peak_w",
-    "agility",
-    "energy_fuel_cell_j",
-    "energy_battery_j",
-    "energy_capacitor_j",
-    "hydrogen_g",
-    "unmet_energy_j",
-    "time_above_p_max_s",
-    "cap_soc_at_manoeuvre",
-    "cap_soc_end",
-    "encounters",
-    "avoidances",
-    "fallbacks",
-    "replans",
-    "mode_clearance_mean_m",
-    "mode_speed_mean_mps",
-    "power_bound_steps",
-    "tilt_bound_steps",
-    "smoother_solved",
-    "smoother_failed",
-    "smoother_fallbacks",
-    "safe_stops",
-    "infeasible_plans",
-    "predictor_mae_w",
-    "detail",
-    "mcap",
-    "ablation",
-    "scenario",
-];
-
-fn csv_field(s: &str) -> String {
-    if s.contains([',', '"', '\n']) {
-        format!("\"{}\"", s.replace('"', "\"\""))
-    } else {
-        s.to_string()
-    }
-}
-
-/// trials.csv text.
+/// trials.csv text of `results` flown by `opts` in `sc`.
 #[must_use]
 pub fn trials_csv(
     sc: &Scenario,
     opts: &RunOptions,
     results: &BTreeMap<(u64, Case), MissionResult>,
 ) -> String {
-    let mut out = CSV_COLUMNS.join(",");
-    out.push('\n');
-    for r in results.values() {
-        let v = serde_json::to_value(r).unwrap_or_default();
-        let row: Vec<String> = CSV_COLUMNS
-            .iter()
-            .map(|c| match *c {
-                "mcap" => {
-                    if opts.mcap {
-                        mcap_name(r.trial, r.case)
-                    } else {
-                        String::new()
-                    }
-                }
-                "ablation" => opts.ablation.name().to_string(),
-                "scenario" => csv_field(&sc.name),
-                "case" => r.case.name().to_string(),
-                "outcome" => r.outcome.name().to_string(),
-                _ => match v.get(*c) {
-                    Some(serde_json::Value::String(s)) => csv_field(s),
-                    Some(serde_json::Value::Null) | None => String::new(),
-                    Some(x) => x.to_string(),
-                },
-            })
-            .collect();
-        out.push_str(&row.join(","));
-        out.push('\n');
-    }
-    out
-}
-
-/// MCAP file name of a mission, relative to the run folder.
-#[must_use]
-pub fn mcap_name(trial: u64, case: Case) -> String {
-    format!("mcap/trial-{trial:05}-{}.mcap", case.name())
+    let ctx = RowContext {
+        scenario: &sc.name,
+        ablation: opts.ablation,
+        mcap: opts.mcap,
+    };
+    columns::trials_csv(&ctx, results)
 }
 
 /// Write a file atomically: a temporary name in the same folder, then a rename.
@@ -588,7 +454,7 @@ pub fn load_resume(dir: &Path, threads: usize, progress: bool) -> Result<ResumeS
         let csv_name = csv_path.display().to_string();
         let csv_text = std::fs::read_to_string(&csv_path)
             .with_context(|| format!("cannot read {csv_name}"))?;
-        for row in crate::merge::parse_trials_csv(&csv_text, &csv_name)? {
+        for row in columns::parse_trials_csv(&csv_text, &csv_name)? {
             let r = row.result;
             let key = (r.trial, r.case);
             crate::merge::check_row(

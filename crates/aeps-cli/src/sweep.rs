@@ -27,6 +27,7 @@
 //! ([`collect`]). Merged shards equal the unsharded run byte for byte (see
 //! [`crate::merge`]), so both ways give the same files, `run.json` (wall clock) aside.
 
+use crate::csv;
 use crate::merge::read_run_folder;
 use crate::run::{RunOptions, Summary, run, write_atomic};
 use aeps_sim::mission::Ablation;
@@ -748,14 +749,6 @@ fn num(x: f64) -> String {
     }
 }
 
-fn csv_field(s: &str) -> String {
-    if s.contains([',', '"', '\n']) {
-        format!("\"{}\"", s.replace('"', "\"\""))
-    } else {
-        s.to_string()
-    }
-}
-
 fn pct(x: f64) -> String {
     if x.is_finite() {
         format!("{:+.1}%", 100.0 * x)
@@ -782,13 +775,13 @@ pub fn sweep_csv(m: &Manifest, summaries: &[Summary]) -> String {
     }
     let mut out = head
         .iter()
-        .map(|h| csv_field(h))
+        .map(|h| csv::field(h))
         .collect::<Vec<_>>()
         .join(",");
     out.push('\n');
     for (v, s) in m.variants.iter().zip(summaries) {
-        let mut row = vec![v.index.to_string(), csv_field(&v.label)];
-        row.extend(v.set.iter().map(|(_, val)| csv_field(val)));
+        let mut row = vec![v.index.to_string(), csv::field(&v.label)];
+        row.extend(v.set.iter().map(|(_, val)| csv::field(val)));
         row.push(s.trials_requested.to_string());
         row.push(s.missions_done.to_string());
         for c in ["normal", "aeps"] {
