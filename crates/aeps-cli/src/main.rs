@@ -1,6 +1,7 @@
 //! `aeps-cli`: run, check and describe AEPS scenarios.
 
-use aeps_cli::run::{RunOptions, run, table};
+use aeps_cli::run::{RunOptions, run};
+use aeps_cli::summary::table;
 use aeps_sim::mission::Ablation;
 use aeps_sim::plan::Case;
 use aeps_sim::scenario::{ScenarioFile, load_scenario};
@@ -271,7 +272,7 @@ fn install_interrupt_handler() {
 
 /// Print a run's outcome and choose the exit code.
 fn finish_run(
-    result: anyhow::Result<aeps_cli::run::Summary>,
+    result: anyhow::Result<aeps_cli::summary::Summary>,
     opts: &RunOptions,
     json: bool,
 ) -> ExitCode {

@@ -20,9 +20,9 @@
 
 use crate::columns::{TrialRow, metric, mission_id, summary_metrics};
 use crate::mcap_log::TOPIC_POWER;
-use crate::merge::{RunFolder, read_run_folder};
-use crate::run::{Summary, table, write_atomic};
+use crate::run_folder::{RunFolder, read_run_folder, write_atomic};
 use crate::stats::{Estimate, estimate};
+use crate::summary::{Summary, change_text, pct, table};
 use aeps_sim::mission::{MissionResult, Outcome};
 use aeps_sim::plan::Case;
 use anyhow::{Context, Result, anyhow, bail};
@@ -196,7 +196,7 @@ pub fn parse_mission_id(s: &str) -> Result<(u64, Case)> {
 fn select_missions(folder: &RunFolder, asked: &[String]) -> Result<Vec<(u64, Case)>> {
     if asked.is_empty() {
         let mut out = Vec::new();
-        for case in &folder.header.cases {
+        for case in &folder.header.run.cases {
             if let Some(((t, c), _)) = folder.rows.iter().find(|((_, c), _)| c == case) {
                 out.push((*t, *c));
             }
@@ -823,14 +823,6 @@ pub fn html_escape(s: &str) -> String {
     o
 }
 
-fn pct(x: f64) -> String {
-    if x.is_finite() {
-        format!("{:+.1} %", 100.0 * x)
-    } else {
-        "n/a".into()
-    }
-}
-
 /// A number for the table: three decimals, or three significant digits when tiny.
 fn num(x: f64) -> String {
     if x != 0.0 && x.abs() < 5e-4 {
@@ -873,9 +865,10 @@ fn summary_table_html(s: &Summary) -> String {
                 est_cell(s.cases.get(*c).and_then(|x| x.metrics.get(m)))
             ));
         }
-        let rc = s.relative_change.get(m).map_or("-".to_string(), |r| {
-            format!("{} [{}, {}]", pct(r.change), pct(r.ci_low), pct(r.ci_high))
-        });
+        let rc = s
+            .relative_change
+            .get(m)
+            .map_or("-".to_string(), change_text);
         o.push_str(&format!(
             "<td>{rc}</td><td>{}</td></tr>\n",
             paper(m).map_or("-".into(), pct)
@@ -883,21 +876,14 @@ fn summary_table_html(s: &Summary) -> String {
     }
     o.push_str("<tr><td>success (Wilson 95 %)</td>");
     for c in &cases {
-        let x = &s.cases[*c].success;
-        o.push_str(&format!(
-            "<td>{}/{} [{:.2}, {:.2}]</td>",
-            x.k, x.n, x.ci_low, x.ci_high
-        ));
+        o.push_str(&format!("<td>{}</td>", s.cases[*c].success_text()));
     }
     o.push_str("<td></td><td></td></tr>\n<tr><td>outcomes</td>");
     for c in &cases {
-        let x = s.cases[*c]
-            .outcomes
-            .iter()
-            .map(|(k, v)| format!("{k} {v}"))
-            .collect::<Vec<_>>()
-            .join(", ");
-        o.push_str(&format!("<td>{}</td>", html_escape(&x)));
+        o.push_str(&format!(
+            "<td>{}</td>",
+            html_escape(&s.cases[*c].outcomes_text())
+        ));
     }
     o.push_str("<td></td><td></td></tr>\n</tbody>\n</table>\n");
     o
@@ -988,7 +974,7 @@ fn read_series(folder: &RunFolder, row: &TrialRow) -> Result<PowerSeries> {
 /// Write the report of `opts.run_dir` into `RUN_DIR/report/`.
 pub fn report(opts: &ReportOptions) -> Result<ReportOutcome> {
     let folder = read_run_folder(&opts.run_dir)?;
-    let summary = folder.summary()?;
+    let summary = folder.summary();
     let chosen = select_missions(&folder, &opts.missions)?;
     register_font()?;
     let dir = opts.run_dir.join("report");
@@ -1089,6 +1075,7 @@ pub fn report(opts: &ReportOptions) -> Result<ReportOutcome> {
         };
         let strips: Vec<Strip> = folder
             .header
+            .run
             .cases
             .iter()
             .map(|case| {

@@ -1,59 +1,21 @@
 //! `aeps-cli run`: paired normal vs AEPS missions in parallel, the summary in the
 //! paper's terms, and one MCAP per mission.
 
-use crate::columns::{self, RowContext, mcap_name, summary_metrics};
+use crate::columns::{self, mcap_name};
 use crate::mcap_log::{McapLogOptions, McapLogger};
-use crate::stats::{Estimate, Rate, RelativeChange, estimate, paired_relative_change, wilson};
-use aeps_sim::mission::{Ablation, Mission, MissionResult, MissionSpec, Outcome};
+use crate::run_folder::{self, RUN_CONFIG_VERSION, RunConfig, write_atomic};
+use crate::summary::{RunHeader, Summary};
+use aeps_sim::mission::{Ablation, Mission, MissionResult, MissionSpec};
 use aeps_sim::plan::Case;
-use aeps_sim::scenario::{Scenario, ScenarioFile};
+use aeps_sim::scenario::Scenario;
 use aeps_sim::telemetry::NullObserver;
 use anyhow::{Context, Result, bail};
-use serde::{Deserialize, Serialize};
 use sha2::Digest;
 use std::collections::BTreeMap;
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
 /// Set by SIGINT / SIGTERM: no new mission starts once it is set.
 pub static INTERRUPTED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
-
-/// Version of the summary.json layout.
-pub const SUMMARY_SCHEMA_VERSION: u32 = 1;
-
-/// Version of the `config` object in run.json that `run --resume` reads.
-pub const RUN_CONFIG_VERSION: u32 = 1;
-
-/// Everything that decides a run's results, written into run.json before the first
-/// mission starts, so that `aeps-cli run --resume DIR` can finish the run exactly as
-/// it began (threads and the progress bar may differ: they do not change a bit).
-#[derive(Clone, Debug, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct RunConfig {
-    /// Layout version ([`RUN_CONFIG_VERSION`]).
-    pub config_version: u32,
-    /// Scenario file as given.
-    pub scenario_path: PathBuf,
-    /// The scenario as validated when the run started, master seed override applied
-    /// (resume flies this, not the file, which may have changed since).
-    pub scenario: ScenarioFile,
-    /// Trials (pairs).
-    pub trials: u64,
-    /// Master seed override.
-    pub seed: Option<u64>,
-    /// Cases flown.
-    pub cases: Vec<Case>,
-    /// AEPS ablation.
-    pub ablation: Ablation,
-    /// MCAP logs written.
-    pub mcap: bool,
-    /// Shard `(k, n)`.
-    pub shard: (u64, u64),
-    /// Learned predictor file, if any.
-    pub model: Option<PathBuf>,
-    /// SHA-256 of the model file when the run started.
-    pub model_sha256: Option<String>,
-}
 
 /// Hex SHA-256 of bytes.
 #[must_use]
@@ -64,16 +26,17 @@ pub fn sha256_hex(bytes: &[u8]) -> String {
         .collect()
 }
 
-impl RunConfig {
-    /// The configuration of `opts` flying `sc`.
-    pub fn new(sc: &Scenario, opts: &RunOptions) -> Result<Self> {
+impl RunOptions {
+    /// The run.json configuration of `opts` flying `sc`.
+    pub fn config(&self, sc: &Scenario) -> Result<RunConfig> {
+        let opts = self;
         let model_sha256 = match &opts.model {
             Some(p) => Some(sha256_hex(
                 &std::fs::read(p).with_context(|| format!("cannot read {}", p.display()))?,
             )),
             None => None,
         };
-        Ok(Self {
+        Ok(RunConfig {
             config_version: RUN_CONFIG_VERSION,
             scenario_path: opts.scenario_path.clone(),
             scenario: sc.file().clone(),
@@ -118,190 +81,6 @@ pub struct RunOptions {
     pub model: Option<PathBuf>,
 }
 
-/// Per-case aggregate.
-#[derive(Clone, Debug, Serialize)]
-pub struct CaseSummary {
-    /// Missions finished.
-    pub missions: usize,
-    /// Success rate.
-    pub success: Rate,
-    /// Outcome counts.
-    pub outcomes: BTreeMap<String, usize>,
-    /// Per metric.
-    pub metrics: BTreeMap<String, Estimate>,
-}
-
-/// The paper's published comparison.
-#[derive(Clone, Debug, Serialize)]
-pub struct PaperFigures {
-    /// Safety, average increase.
-    pub safety_change: f64,
-    /// Trajectory complexity, average increase.
-    pub complexity_change: f64,
-    /// Agility, average increase.
-    pub agility_change: f64,
-    /// Mission duration change for this scenario (low: -10.45 %, high: -9.05 %), if known.
-    pub duration_change: Option<f64>,
-}
-
-/// summary.json.
-#[derive(Clone, Debug, Serialize)]
-pub struct Summary {
-    /// Layout version.
-    pub schema_version: u32,
-    /// Scenario name.
-    pub scenario: String,
-    /// Master seed.
-    pub master_seed: u64,
-    /// Trials asked for.
-    pub trials_requested: u64,
-    /// Shard `k/n`.
-    pub shard: String,
-    /// Missions finished.
-    pub missions_done: usize,
-    /// Missions planned.
-    pub missions_planned: usize,
-    /// True while missions are missing.
-    pub partial: bool,
-    /// AEPS ablation.
-    pub ablation: Ablation,
-    /// Predictor of the AEPS case.
-    pub predictor: String,
-    /// Per case.
-    pub cases: BTreeMap<String, CaseSummary>,
-    /// AEPS vs normal, `mean(aeps) / mean(normal) - 1`, paired bootstrap 95 % interval.
-    pub relative_change: BTreeMap<String, RelativeChange>,
-    /// The paper's figures.
-    pub paper: PaperFigures,
-}
-
-fn paper_figures(name: &str) -> PaperFigures {
-    let duration_change = if name.contains("low") {
-        Some(-0.1045)
-    } else if name.contains("high") {
-        Some(-0.0905)
-    } else {
-        None
-    };
-    PaperFigures {
-        safety_change: 0.5816,
-        complexity_change: 0.8486,
-        agility_change: 0.4025,
-        duration_change,
-    }
-}
-
-/// Build the summary from the results finished so far.
-#[must_use]
-pub fn summarize(
-    sc: &Scenario,
-    opts: &RunOptions,
-    results: &BTreeMap<(u64, Case), MissionResult>,
-    planned: usize,
-    predictor: &str,
-) -> Summary {
-    let mut cases = BTreeMap::new();
-    for case in &opts.cases {
-        let rs: Vec<&MissionResult> = results.values().filter(|r| r.case == *case).collect();
-        let k = rs.iter().filter(|r| r.outcome == Outcome::Success).count();
-        let mut outcomes = BTreeMap::new();
-        for r in &rs {
-            *outcomes.entry(r.outcome.name().to_string()).or_insert(0) += 1;
-        }
-        let metrics = summary_metrics()
-            .iter()
-            .map(|m| {
-                (
-                    m.name.to_string(),
-                    estimate(&rs.iter().map(|r| m.value(r)).collect::<Vec<_>>()),
-                )
-            })
-            .collect();
-        cases.insert(
-            case.name().to_string(),
-            CaseSummary {
-                missions: rs.len(),
-                success: wilson(k, rs.len()),
-                outcomes,
-                metrics,
-            },
-        );
-    }
-    let mut relative_change = BTreeMap::new();
-    if opts.cases.contains(&Case::Normal) && opts.cases.contains(&Case::Aeps) {
-        let trials: Vec<u64> = results
-            .keys()
-            .map(|(t, _)| *t)
-            .collect::<std::collections::BTreeSet<_>>()
-            .into_iter()
-            .collect();
-        for (mi, m) in summary_metrics().iter().enumerate() {
-            let (mut a, mut b) = (Vec::new(), Vec::new());
-            for t in &trials {
-                if let (Some(n), Some(x)) = (
-                    results.get(&(*t, Case::Normal)),
-                    results.get(&(*t, Case::Aeps)),
-                ) {
-                    a.push(m.value(n));
-                    b.push(m.value(x));
-                }
-            }
-            let seed = sc.master_seed ^ (0xb007 + mi as u64);
-            relative_change.insert(
-                m.name.to_string(),
-                paired_relative_change(&a, &b, 2000, seed),
-            );
-        }
-    }
-    Summary {
-        schema_version: SUMMARY_SCHEMA_VERSION,
-        scenario: sc.name.clone(),
-        master_seed: sc.master_seed,
-        trials_requested: opts.trials,
-        shard: format!("{}/{}", opts.shard.0, opts.shard.1),
-        missions_done: results.len(),
-        missions_planned: planned,
-        partial: results.len() < planned,
-        ablation: opts.ablation,
-        predictor: predictor.to_string(),
-        cases,
-        relative_change,
-        paper: paper_figures(&sc.name),
-    }
-}
-
-/// trials.csv text of `results` flown by `opts` in `sc`.
-#[must_use]
-pub fn trials_csv(
-    sc: &Scenario,
-    opts: &RunOptions,
-    results: &BTreeMap<(u64, Case), MissionResult>,
-) -> String {
-    let ctx = RowContext {
-        scenario: &sc.name,
-        ablation: opts.ablation,
-        mcap: opts.mcap,
-    };
-    columns::trials_csv(&ctx, results)
-}
-
-/// Write a file atomically: a temporary name in the same folder, then a rename.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let dir = path.parent().unwrap_or(Path::new("."));
-    let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("out");
-    let tmp = dir.join(format!(".{name}.tmp"));
-    {
-        let mut f = std::fs::File::create(&tmp)
-            .with_context(|| format!("cannot create {}", tmp.display()))?;
-        f.write_all(bytes)
-            .with_context(|| format!("cannot write {}", tmp.display()))?;
-        f.sync_all().ok();
-    }
-    std::fs::rename(&tmp, path)
-        .with_context(|| format!("cannot rename {} to {}", tmp.display(), path.display()))?;
-    Ok(())
-}
-
 /// Fly one mission, with its MCAP log if asked.
 fn fly(sc: &Scenario, opts: &RunOptions, trial: u64, case: Case) -> Result<MissionResult> {
     // Each mission loads its own copy of the model (a small file): predictors are
@@ -341,8 +120,8 @@ fn fly(sc: &Scenario, opts: &RunOptions, trial: u64, case: Case) -> Result<Missi
 /// atomically after every finished mission, so a killed run leaves a folder that
 /// [`resume`] completes.
 pub fn run(sc: &Scenario, opts: &RunOptions) -> Result<Summary> {
-    prepare_out(&opts.out, opts.force)?;
-    let config = RunConfig::new(sc, opts)?;
+    run_folder::prepare(&opts.out, opts.force, " with --out")?;
+    let config = opts.config(sc)?;
     execute(sc, opts, &config, BTreeMap::new())
 }
 
@@ -365,37 +144,8 @@ pub struct ResumeState {
 /// what is left: its configuration from run.json, the finished missions from
 /// trials.csv. Removes the temporary files a killed run leaves behind.
 pub fn load_resume(dir: &Path, threads: usize, progress: bool) -> Result<ResumeState> {
-    let run_json = dir.join("run.json");
-    let text = std::fs::read_to_string(&run_json).with_context(|| {
-        format!(
-            "cannot read {}: is {} the output folder of `aeps-cli run`? (a run killed before it wrote anything has nothing to resume: start it again with --force)",
-            run_json.display(),
-            dir.display()
-        )
-    })?;
-    let value: serde_json::Value =
-        serde_json::from_str(&text).with_context(|| format!("{}: not JSON", run_json.display()))?;
-    let Some(cfg) = value.get("config") else {
-        bail!(
-            "{}: has no `config` (written by `aeps-cli merge` or an older aeps-cli): nothing to resume",
-            run_json.display()
-        );
-    };
-    let config: RunConfig = serde_path_to_error::deserialize(cfg).map_err(|e| {
-        anyhow::anyhow!(
-            "{}: config.{}: {} (written by another aeps-cli version?)",
-            run_json.display(),
-            e.path(),
-            e.inner()
-        )
-    })?;
-    if config.config_version != RUN_CONFIG_VERSION {
-        bail!(
-            "{}: config_version {} but this aeps-cli resumes version {RUN_CONFIG_VERSION}: finish it with the aeps-cli that started it",
-            run_json.display(),
-            config.config_version
-        );
-    }
+    let config = run_folder::read_config(dir)?;
+    let run_json = dir.join(run_folder::RUN_JSON);
     let scenario = aeps_sim::scenario::validate(config.scenario.clone()).map_err(|e| {
         anyhow::anyhow!(
             "{}: config.scenario.{}: {} (the stored scenario no longer validates)",
@@ -434,22 +184,10 @@ pub fn load_resume(dir: &Path, threads: usize, progress: bool) -> Result<ResumeS
         model: config.model.clone(),
     };
     // Temporary files of a killed run: outputs being written, MCAPs of missions in flight.
-    let mut removed_partials = Vec::new();
-    for folder in [dir.to_path_buf(), dir.join("mcap")] {
-        let Ok(entries) = std::fs::read_dir(&folder) else {
-            continue;
-        };
-        for e in entries.flatten() {
-            let name = e.file_name().to_string_lossy().into_owned();
-            if name.starts_with('.') && (name.ends_with(".tmp") || name.ends_with(".partial")) {
-                std::fs::remove_file(e.path())
-                    .with_context(|| format!("cannot remove {}", e.path().display()))?;
-                removed_partials.push(e.path());
-            }
-        }
-    }
+    let removed_partials = run_folder::remove_temporaries(dir)?;
+    let header = options.header(&scenario, String::new());
     let mut done = BTreeMap::new();
-    let csv_path = dir.join("trials.csv");
+    let csv_path = dir.join(run_folder::TRIALS_CSV);
     if csv_path.exists() {
         let csv_name = csv_path.display().to_string();
         let csv_text = std::fs::read_to_string(&csv_path)
@@ -457,12 +195,9 @@ pub fn load_resume(dir: &Path, threads: usize, progress: bool) -> Result<ResumeS
         for row in columns::parse_trials_csv(&csv_text, &csv_name)? {
             let r = row.result;
             let key = (r.trial, r.case);
-            crate::merge::check_row(
+            run_folder::check_row(
                 &r,
-                options.trials,
-                options.shard,
-                &options.cases,
-                scenario.master_seed,
+                &header,
                 &format!("{csv_name}: trial {} ({})", r.trial, r.case.name()),
             )?;
             // A finished row always has its complete MCAP (the log is renamed into
@@ -499,72 +234,66 @@ pub fn resume(state: &ResumeState) -> Result<Summary> {
     )
 }
 
-/// The `(trial, case)` missions of a run's shard, in order.
-fn jobs_of(opts: &RunOptions) -> Vec<(u64, Case)> {
-    let (k, n) = opts.shard;
-    (0..opts.trials)
-        .filter(|t| t % n == k - 1)
-        .flat_map(|t| opts.cases.iter().map(move |c| (t, *c)))
-        .collect()
+impl RunOptions {
+    /// The predictor of the AEPS case as the summary names it: `oracle`, `physics`,
+    /// or the model's kind and file, `bnn (models/bnn.json)`.
+    #[must_use]
+    pub fn predictor_name(&self) -> String {
+        match (&self.model, self.ablation) {
+            (_, Ablation::Oracle) => "oracle".to_string(),
+            (_, Ablation::PhysicsPredictor) | (None, _) => "physics".to_string(),
+            (Some(p), _) => format!(
+                "{} ({})",
+                aeps_nn::model_kind(p)
+                    .map(|k| format!("{k:?}").to_lowercase())
+                    .unwrap_or_else(|_| "model".into()),
+                p.display()
+            ),
+        }
+    }
+
+    /// What the run is, as its summary says it, with `predictor` named.
+    #[must_use]
+    pub fn header(&self, sc: &Scenario, predictor: String) -> RunHeader {
+        RunHeader {
+            scenario: sc.name.clone(),
+            master_seed: sc.master_seed,
+            trials_requested: self.trials,
+            shard: self.shard,
+            cases: self.cases.clone(),
+            ablation: self.ablation,
+            predictor,
+        }
+    }
 }
 
-fn execute(
-    sc: &Scenario,
+/// run.json: the facts of the run that are not results (version, state, wall time,
+/// threads, host) and its [`RunConfig`].
+fn run_json(
     opts: &RunOptions,
     config: &RunConfig,
-    mut results: BTreeMap<(u64, Case), MissionResult>,
-) -> Result<Summary> {
-    if opts.mcap {
-        std::fs::create_dir_all(opts.out.join("mcap"))
-            .with_context(|| format!("cannot create {}/mcap", opts.out.display()))?;
-    }
-    let all_jobs = jobs_of(opts);
-    let planned = all_jobs.len();
-    let resumed_with = results.len();
-    let jobs: Vec<(u64, Case)> = all_jobs
-        .into_iter()
-        .filter(|j| !results.contains_key(j))
-        .collect();
-    let predictor_name = match (&opts.model, opts.ablation) {
-        (_, Ablation::Oracle) => "oracle".to_string(),
-        (_, Ablation::PhysicsPredictor) | (None, _) => "physics".to_string(),
-        (Some(p), _) => format!(
-            "{} ({})",
-            aeps_nn::model_kind(p)
-                .map(|k| format!("{k:?}").to_lowercase())
-                .unwrap_or_else(|_| "model".into()),
-            p.display()
-        ),
-    };
-    let predictor = predictor_name.as_str();
-    if let Some(p) = &opts.model {
-        aeps_nn::load_predictor(p)
-            .with_context(|| format!("loading the predictor model {}", p.display()))?;
-    }
-    let started = std::time::Instant::now();
-    let run_json = |state: &str, missions: usize| {
-        let wall = started.elapsed().as_secs_f64();
-        serde_json::json!({
-            "version": env!("CARGO_PKG_VERSION"),
-            "state": state,
-            "wall_time_s": wall,
-            "threads": opts.threads,
-            "host": std::env::var("HOSTNAME").unwrap_or_default(),
-            "missions": missions,
-            "resumed_with": resumed_with,
-            "missions_per_s": (missions - resumed_with.min(missions)) as f64 / wall.max(1e-9),
-            "config": config,
-        })
-    };
+    started: std::time::Instant,
+    (state, missions, resumed_with): (&str, usize, usize),
+) -> Result<()> {
+    let wall = started.elapsed().as_secs_f64();
+    let json = serde_json::json!({
+        "version": env!("CARGO_PKG_VERSION"),
+        "state": state,
+        "wall_time_s": wall,
+        "threads": opts.threads,
+        "host": std::env::var("HOSTNAME").unwrap_or_default(),
+        "missions": missions,
+        "resumed_with": resumed_with,
+        "missions_per_s": (missions - resumed_with.min(missions)) as f64 / wall.max(1e-9),
+        "config": config,
+    });
     write_atomic(
-        &opts.out.join("run.json"),
-        serde_json::to_string_pretty(&run_json("running", results.len()))?.as_bytes(),
-    )?;
-    write_outputs(sc, opts, &results, planned, predictor)?;
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(opts.threads)
-        .build()
-        .context("cannot start worker threads")?;
+        &opts.out.join(run_folder::RUN_JSON),
+        serde_json::to_string_pretty(&json)?.as_bytes(),
+    )
+}
+
+fn progress_bar(opts: &RunOptions, planned: usize, done: usize) -> indicatif::ProgressBar {
     let bar = if opts.progress {
         let b = indicatif::ProgressBar::new(planned as u64);
         b.set_style(
@@ -577,7 +306,48 @@ fn execute(
     } else {
         indicatif::ProgressBar::hidden()
     };
-    bar.set_position(resumed_with as u64);
+    bar.set_position(done as u64);
+    bar
+}
+
+fn execute(
+    sc: &Scenario,
+    opts: &RunOptions,
+    config: &RunConfig,
+    mut results: BTreeMap<(u64, Case), MissionResult>,
+) -> Result<Summary> {
+    if let Some(p) = &opts.model {
+        aeps_nn::load_predictor(p)
+            .with_context(|| format!("loading the predictor model {}", p.display()))?;
+    }
+    let header = opts.header(sc, opts.predictor_name());
+    let all_jobs = header.missions();
+    let planned = all_jobs.len();
+    let resumed_with = results.len();
+    let jobs: Vec<(u64, Case)> = all_jobs
+        .into_iter()
+        .filter(|j| !results.contains_key(j))
+        .collect();
+    let started = std::time::Instant::now();
+    run_json(
+        opts,
+        config,
+        started,
+        ("running", results.len(), resumed_with),
+    )?;
+    if opts.mcap {
+        std::fs::create_dir_all(opts.out.join("mcap"))
+            .with_context(|| format!("cannot create {}/mcap", opts.out.display()))?;
+    }
+    let write = |results: &BTreeMap<(u64, Case), MissionResult>| {
+        run_folder::write_results(&opts.out, &header, opts.mcap, results, planned)
+    };
+    write(&results)?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(opts.threads)
+        .build()
+        .context("cannot start worker threads")?;
+    let bar = progress_bar(opts, planned, resumed_with);
     let (tx, rx) = std::sync::mpsc::channel::<(u64, Case, Result<MissionResult>)>();
     let mut first_error: Option<anyhow::Error> = None;
     pool.in_place_scope(|s| {
@@ -601,7 +371,7 @@ fn execute(
                         res.outcome.name()
                     ));
                     results.insert((trial, case), res);
-                    if let Err(e) = write_outputs(sc, opts, &results, planned, predictor) {
+                    if let Err(e) = write(&results) {
                         first_error.get_or_insert(e);
                     }
                 }
@@ -613,167 +383,15 @@ fn execute(
         }
     });
     bar.finish_and_clear();
-    write_outputs(sc, opts, &results, planned, predictor)?;
+    let summary = write(&results)?;
     let state = if results.len() < planned {
         "partial"
     } else {
         "complete"
     };
-    write_atomic(
-        &opts.out.join("run.json"),
-        serde_json::to_string_pretty(&run_json(state, results.len()))?.as_bytes(),
-    )?;
-    if let Some(e) = first_error {
-        return Err(e);
+    run_json(opts, config, started, (state, results.len(), resumed_with))?;
+    match first_error {
+        Some(e) => Err(e),
+        None => Ok(summary),
     }
-    Ok(summarize(sc, opts, &results, planned, predictor))
-}
-
-fn write_outputs(
-    sc: &Scenario,
-    opts: &RunOptions,
-    results: &BTreeMap<(u64, Case), MissionResult>,
-    planned: usize,
-    predictor: &str,
-) -> Result<()> {
-    // trials.csv first: a kill between the two renames then leaves a summary that
-    // lags the rows by one mission, never one that counts a row not written.
-    write_atomic(
-        &opts.out.join("trials.csv"),
-        trials_csv(sc, opts, results).as_bytes(),
-    )?;
-    let s = summarize(sc, opts, results, planned, predictor);
-    let mut json = serde_json::to_string_pretty(&s)?;
-    json.push('\n');
-    write_atomic(&opts.out.join("summary.json"), json.as_bytes())
-}
-
-fn prepare_out(out: &Path, force: bool) -> Result<()> {
-    if out.exists() {
-        let non_empty = std::fs::read_dir(out)
-            .with_context(|| format!("cannot read {}", out.display()))?
-            .next()
-            .is_some();
-        if non_empty && !force {
-            bail!(
-                "output folder {} is not empty: pass --force to overwrite it, or choose another with --out",
-                out.display()
-            );
-        }
-    }
-    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))
-}
-
-fn pct(x: f64) -> String {
-    if x.is_finite() {
-        format!("{:+.1} %", 100.0 * x)
-    } else {
-        "n/a".into()
-    }
-}
-
-/// The printed table.
-#[must_use]
-pub fn table(s: &Summary) -> String {
-    let mut o = String::new();
-    let note = if s.partial { "  (PARTIAL)" } else { "" };
-    o.push_str(&format!(
-        "scenario {}  seed {}  missions {}/{}  ablation {}  predictor {}{note}\n\n",
-        s.scenario, s.master_seed, s.missions_done, s.missions_planned, s.ablation, s.predictor
-    ));
-    let rows: [(&str, &str, Option<f64>); 9] = [
-        (
-            "safety S_min (m)",
-            "safety_min_m",
-            Some(s.paper.safety_change),
-        ),
-        (
-            "curvature mean (1/m)",
-            "curvature_mean_per_m",
-            Some(s.paper.complexity_change),
-        ),
-        ("curvature var (1/m^2)", "curvature_var", None),
-        ("power mean (W)", "power_mean_w", None),
-        ("power peak (W)", "power_peak_w", None),
-        ("agility A", "agility", Some(s.paper.agility_change)),
-        ("duration (s)", "duration_s", None),
-        (
-            "duration, successes (s)",
-            "duration_success_s",
-            s.paper.duration_change,
-        ),
-        ("cap SOC at manoeuvre", "cap_soc_at_manoeuvre", None),
-    ];
-    o.push_str(&format!(
-        "{:<24} {:>26} {:>26} {:>28} {:>9}\n",
-        "metric", "normal mean [95% CI]", "aeps mean [95% CI]", "AEPS vs normal [95% CI]", "paper"
-    ));
-    let cell = |case: &str, m: &str| {
-        s.cases
-            .get(case)
-            .and_then(|c| c.metrics.get(m))
-            .map_or("-".to_string(), |e| {
-                if e.n == 0 {
-                    "n/a".into()
-                } else {
-                    format!("{:.3} [{:.3}, {:.3}]", e.mean, e.ci_low, e.ci_high)
-                }
-            })
-    };
-    for (label, m, paper) in rows {
-        let rc = s.relative_change.get(m).map_or("-".to_string(), |r| {
-            format!("{} [{}, {}]", pct(r.change), pct(r.ci_low), pct(r.ci_high))
-        });
-        o.push_str(&format!(
-            "{label:<24} {:>26} {:>26} {:>28} {:>9}\n",
-            cell("normal", m),
-            cell("aeps", m),
-            rc,
-            paper.map_or("-".into(), pct)
-        ));
-    }
-    let med = |c: &str| {
-        s.cases
-            .get(c)
-            .and_then(|x| x.metrics.get("duration_s"))
-            .map_or("-".into(), |e| format!("{:.2}", e.median))
-    };
-    o.push_str(&format!(
-        "{:<24} {:>26} {:>26}\n",
-        "duration median (s)",
-        med("normal"),
-        med("aeps")
-    ));
-    let succ = |c: &str| {
-        s.cases.get(c).map_or("-".into(), |x| {
-            format!(
-                "{}/{} [{:.2}, {:.2}]",
-                x.success.k, x.success.n, x.success.ci_low, x.success.ci_high
-            )
-        })
-    };
-    o.push_str(&format!(
-        "{:<24} {:>26} {:>26}\n",
-        "success (Wilson 95%)",
-        succ("normal"),
-        succ("aeps")
-    ));
-    let outc = |c: &str| {
-        s.cases.get(c).map_or("-".into(), |x| {
-            x.outcomes
-                .iter()
-                .map(|(k, v)| format!("{k} {v}"))
-                .collect::<Vec<_>>()
-                .join(", ")
-        })
-    };
-    o.push_str(&format!(
-        "{:<24} {:>26} {:>26}\n",
-        "outcomes",
-        outc("normal"),
-        outc("aeps")
-    ));
-    o.push_str("\nRelative change is mean(AEPS) / mean(normal) - 1 over paired trials, 95 % paired bootstrap (2000 resamples).\n");
-    o.push_str("The paper's own percentages do not all follow from its printed means (3.18 vs 2.95 safety is +7.8 %, printed +9.84 %).\n");
-    o
 }

@@ -28,8 +28,9 @@
 //! [`crate::merge`]), so both ways give the same files, `run.json` (wall clock) aside.
 
 use crate::csv;
-use crate::merge::read_run_folder;
-use crate::run::{RunOptions, Summary, run, write_atomic};
+use crate::run::{RunOptions, run};
+use crate::run_folder::{read_run_folder, write_atomic};
+use crate::summary::Summary;
 use aeps_sim::mission::Ablation;
 use aeps_sim::plan::Case;
 use aeps_sim::scenario::{Scenario, ScenarioError, load_scenario, parse_scenario};
@@ -920,29 +921,29 @@ pub fn collect(dir: &Path) -> Result<SweepTable> {
                 h.missions_planned
             );
         }
-        if h.shard != (1, 1) {
+        if h.run.shard != (1, 1) {
             bail!(
                 "variant {}: {} holds shard {}/{} only: merge the shards of {}/shards/{} into it first",
                 v.label,
                 run_dir.display(),
-                h.shard.0,
-                h.shard.1,
+                h.run.shard.0,
+                h.run.shard.1,
                 dir.display(),
                 v.label
             );
         }
-        if h.trials_requested != manifest.trials || h.master_seed != manifest.master_seed {
+        if h.run.trials_requested != manifest.trials || h.run.master_seed != manifest.master_seed {
             bail!(
                 "variant {}: {} ran {} trials with master seed {}, but sweep.json says {} and {}",
                 v.label,
                 run_dir.display(),
-                h.trials_requested,
-                h.master_seed,
+                h.run.trials_requested,
+                h.run.master_seed,
                 manifest.trials,
                 manifest.master_seed
             );
         }
-        summaries.push(f.summary()?);
+        summaries.push(f.summary());
     }
     let csv = sweep_csv(&manifest, &summaries);
     write_atomic(&dir.join("sweep.csv"), csv.as_bytes())?;

@@ -2,8 +2,9 @@
 //! to the unsharded run (and its MCAP logs), and refuses partial, missing, duplicate
 //! and foreign shards, naming them.
 
-use aeps_cli::merge::{MergeOptions, merge, read_run_folder};
+use aeps_cli::merge::{MergeOptions, merge};
 use aeps_cli::run::{RunOptions, run};
+use aeps_cli::run_folder::read_run_folder;
 use aeps_sim::mission::Ablation;
 use aeps_sim::plan::Case;
 use aeps_sim::scenario::{Scenario, parse_scenario};
@@ -197,7 +198,7 @@ fn refuses_partial_missing_duplicate_and_foreign_shards() {
     let mut folder = read_run_folder(s2).unwrap();
     folder.rows.pop_last();
     folder.header.missions_done = folder.rows.len();
-    let mut json = serde_json::to_string_pretty(&folder.summary().unwrap()).unwrap();
+    let mut json = serde_json::to_string_pretty(&folder.summary()).unwrap();
     json.push('\n');
     assert!(json.contains("\"partial\": true"));
     std::fs::write(partial.join("summary.json"), json).unwrap();
