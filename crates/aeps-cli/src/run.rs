@@ -8,6 +8,7 @@ use crate::summary::{RunHeader, Summary};
 use aeps_sim::mission::{Ablation, Mission, MissionResult, MissionSpec};
 use aeps_sim::plan::Case;
 use aeps_sim::scenario::Scenario;
+use aeps_sim::seeds::Seeds;
 use aeps_sim::telemetry::NullObserver;
 use anyhow::{Context, Result, bail};
 use sha2::Digest;
@@ -27,9 +28,33 @@ pub fn sha256_hex(bytes: &[u8]) -> String {
 }
 
 impl RunOptions {
-    /// The run.json configuration of `opts` flying `sc`.
+    /// Options that fly `sc`, read from `scenario_path`, into `out`: 10 paired trials
+    /// under the scenario's master seed, both cases, no ablation, the physics
+    /// predictor, MCAP logs, shard 1/1, one thread, no `--force`, no progress bar.
+    #[must_use]
+    pub fn new(sc: &Scenario, scenario_path: impl Into<PathBuf>, out: impl Into<PathBuf>) -> Self {
+        RunOptions {
+            scenario_path: scenario_path.into(),
+            trials: 10,
+            master_seed: sc.master_seed,
+            threads: 1,
+            out: out.into(),
+            cases: vec![Case::Normal, Case::Aeps],
+            ablation: Ablation::None,
+            mcap: true,
+            shard: (1, 1),
+            force: false,
+            progress: false,
+            model: None,
+        }
+    }
+
+    /// The run.json configuration of `self` flying `sc`. It stores the scenario with
+    /// the run's master seed (the layout `run --resume` has always read).
     pub fn config(&self, sc: &Scenario) -> Result<RunConfig> {
         let opts = self;
+        let mut scenario = sc.file().clone();
+        scenario.master_seed = opts.master_seed;
         let model_sha256 = match &opts.model {
             Some(p) => Some(sha256_hex(
                 &std::fs::read(p).with_context(|| format!("cannot read {}", p.display()))?,
@@ -39,9 +64,9 @@ impl RunOptions {
         Ok(RunConfig {
             config_version: RUN_CONFIG_VERSION,
             scenario_path: opts.scenario_path.clone(),
-            scenario: sc.file().clone(),
+            scenario,
             trials: opts.trials,
-            seed: opts.seed,
+            seed: (opts.master_seed != sc.master_seed).then_some(opts.master_seed),
             cases: opts.cases.clone(),
             ablation: opts.ablation,
             mcap: opts.mcap,
@@ -59,8 +84,9 @@ pub struct RunOptions {
     pub scenario_path: PathBuf,
     /// Trials (pairs).
     pub trials: u64,
-    /// Master seed override.
-    pub seed: Option<u64>,
+    /// The run's master seed (`--seed`, else the scenario's): missions fly
+    /// `Seeds::new(master_seed)`.
+    pub master_seed: u64,
     /// Worker threads.
     pub threads: usize,
     /// Output folder.
@@ -92,6 +118,7 @@ fn fly(sc: &Scenario, opts: &RunOptions, trial: u64, case: Case) -> Result<Missi
         _ => None,
     };
     let spec = MissionSpec::new(sc, case, trial)
+        .seeds(Seeds::new(opts.master_seed))
         .ablation(opts.ablation)
         .predictor(learned.as_deref());
     if opts.mcap {
@@ -172,7 +199,7 @@ pub fn load_resume(dir: &Path, threads: usize, progress: bool) -> Result<ResumeS
     let options = RunOptions {
         scenario_path: config.scenario_path.clone(),
         trials: config.trials,
-        seed: config.seed,
+        master_seed: config.seed.unwrap_or(config.scenario.master_seed),
         threads,
         out: dir.to_path_buf(),
         cases: config.cases.clone(),
@@ -257,7 +284,7 @@ impl RunOptions {
     pub fn header(&self, sc: &Scenario, predictor: String) -> RunHeader {
         RunHeader {
             scenario: sc.name.clone(),
-            master_seed: sc.master_seed,
+            master_seed: self.master_seed,
             trials_requested: self.trials,
             shard: self.shard,
             cases: self.cases.clone(),

@@ -32,7 +32,6 @@ use crate::run::{RunOptions, run};
 use crate::run_folder::{read_run_folder, write_atomic};
 use crate::summary::Summary;
 use aeps_sim::mission::Ablation;
-use aeps_sim::plan::Case;
 use aeps_sim::scenario::{Scenario, ScenarioError, load_scenario, parse_scenario};
 use anyhow::{Context, Result, anyhow, bail};
 use serde::{Deserialize, Serialize};
@@ -504,8 +503,8 @@ pub struct Manifest {
 pub struct SweepOptions {
     /// Base scenario file.
     pub scenario: PathBuf,
-    /// `--set` arguments as given.
-    pub sets: Vec<String>,
+    /// The `--set` arguments.
+    pub sets: Vec<SetArg>,
     /// Paired trials per variant.
     pub trials: u64,
     /// Sweep folder (default `runs/sweep-<scenario name>`).
@@ -575,32 +574,15 @@ fn prepare_dir(dir: &Path, force: bool) -> Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))
 }
 
-/// Parse the `--set`s, expand and validate the grid, then write every variant's
-/// scenario and sweep.json. Nothing is written unless every variant is valid.
+/// Expand and validate the grid, then write every variant's scenario and sweep.json.
+/// Nothing is written unless every variant is valid.
 pub fn prepare(opts: &SweepOptions) -> Result<Prepared> {
-    if opts.trials == 0 || opts.trials > 1_000_000 {
-        bail!("--trials must be within 1..1000000, got {}", opts.trials);
-    }
-    let sets = opts
-        .sets
-        .iter()
-        .map(|s| SetArg::parse(s))
-        .collect::<Result<Vec<_>>>()?;
-    if let Some(m) = &opts.model
-        && !m.is_file()
-    {
-        bail!(
-            "predictor model {} not found: build it with `aeps-cli train --out {}`, or sweep with --predictor physics",
-            m.display(),
-            m.display()
-        );
-    }
     let base = load_scenario(&opts.scenario).map_err(|e| anyhow!("{e}"))?;
     let dir = opts
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("runs").join(format!("sweep-{}", base.name)));
-    let grid = expand(&opts.scenario, &sets, &dir.join("variants"))?;
+    let grid = expand(&opts.scenario, &opts.sets, &dir.join("variants"))?;
     let manifest = Manifest {
         sweep_version: SWEEP_VERSION,
         base_scenario: path_str(&opts.scenario, "scenario path")?,
@@ -666,18 +648,14 @@ pub fn run_local(p: &Prepared, opts: &SweepOptions) -> Result<LocalOutcome> {
         // Load back what was written, as `aeps-cli run` on the file does.
         let sc = load_scenario(&path).map_err(|e| anyhow!("{e}"))?;
         let ro = RunOptions {
-            scenario_path: path.clone(),
             trials: opts.trials,
-            seed: None,
             threads: opts.threads,
-            out: p.dir.join(&v.label),
-            cases: vec![Case::Normal, Case::Aeps],
             ablation: opts.ablation,
             mcap: opts.mcap,
-            shard: (1, 1),
             force: opts.force,
             progress: opts.progress,
             model: opts.model.clone(),
+            ..RunOptions::new(&sc, &path, p.dir.join(&v.label))
         };
         eprintln!(
             "variant {}/{n} {}: {} paired trials",

@@ -5,7 +5,6 @@
 use aeps_cli::merge::{MergeOptions, merge};
 use aeps_cli::run::{RunOptions, run};
 use aeps_cli::run_folder::read_run_folder;
-use aeps_sim::mission::Ablation;
 use aeps_sim::plan::Case;
 use aeps_sim::scenario::{Scenario, parse_scenario};
 use std::path::{Path, PathBuf};
@@ -32,18 +31,12 @@ fn scratch(name: &str) -> PathBuf {
 
 fn opts(out: &Path, trials: u64, shard: (u64, u64), mcap: bool) -> RunOptions {
     RunOptions {
-        scenario_path: PathBuf::from("low-short.toml"),
         trials,
-        seed: None,
         threads: 2,
-        out: out.to_path_buf(),
-        cases: vec![Case::Normal, Case::Aeps],
-        ablation: Ablation::None,
         mcap,
         shard,
         force: true,
-        progress: false,
-        model: None,
+        ..RunOptions::new(&short_scenario(), "low-short.toml", out)
     }
 }
 
@@ -213,15 +206,16 @@ fn refuses_partial_missing_duplicate_and_foreign_shards() {
 
     // Another master seed.
     let other = scratch("other-seed");
-    let mut f2 = short_scenario().file().clone();
-    f2.master_seed += 1;
-    let sc2 = aeps_sim::scenario::validate(f2).unwrap();
-    run(&sc2, &opts(&other, 4, (2, 2), false)).unwrap();
+    let sc = short_scenario();
+    let seed = RunOptions {
+        master_seed: sc.master_seed + 1,
+        ..opts(&other, 4, (2, 2), false)
+    };
+    run(&sc, &seed).unwrap();
     let e = merge_err(&out, &[s1, &other]);
     assert!(e.contains("master seed"), "{e}");
 
     // Another N.
-    let sc = short_scenario();
     let third = scratch("n3");
     run(&sc, &opts(&third, 4, (3, 3), false)).unwrap();
     let e = merge_err(&out, &[s1, s2, &third]);

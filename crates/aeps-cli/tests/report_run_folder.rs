@@ -5,8 +5,6 @@
 
 use aeps_cli::report::{ReportOptions, base64, read_power_series, report};
 use aeps_cli::run::{RunOptions, run};
-use aeps_sim::mission::Ablation;
-use aeps_sim::plan::Case;
 use aeps_sim::scenario::{Scenario, parse_scenario};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -31,21 +29,15 @@ fn scratch(name: &str) -> PathBuf {
 }
 
 fn fly(out: &Path, trials: u64, mcap: bool) {
+    let sc = short_scenario();
     let opts = RunOptions {
-        scenario_path: PathBuf::from("low-short.toml"),
         trials,
-        seed: None,
         threads: 2,
-        out: out.to_path_buf(),
-        cases: vec![Case::Normal, Case::Aeps],
-        ablation: Ablation::None,
         mcap,
-        shard: (1, 1),
         force: true,
-        progress: false,
-        model: None,
+        ..RunOptions::new(&sc, "low-short.toml", out)
     };
-    run(&short_scenario(), &opts).unwrap();
+    run(&sc, &opts).unwrap();
 }
 
 fn snapshot(dir: &Path) -> BTreeMap<String, Vec<u8>> {

@@ -30,7 +30,7 @@ fn sets(args: &[&str]) -> Vec<SetArg> {
 fn opts(out: &Path, set: &[&str]) -> SweepOptions {
     SweepOptions {
         scenario: low(),
-        sets: set.iter().map(|s| s.to_string()).collect(),
+        sets: sets(set),
         trials: 2,
         out: Some(out.to_path_buf()),
         threads: 1,

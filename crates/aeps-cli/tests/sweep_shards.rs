@@ -6,10 +6,9 @@
 use aeps_cli::merge::{MergeOptions, merge};
 use aeps_cli::run::{RunOptions, run};
 use aeps_cli::sweep::{
-    LocalOutcome, SlurmOptions, SweepOptions, collect, emit_slurm, prepare, run_local,
+    LocalOutcome, SetArg, SlurmOptions, SweepOptions, collect, emit_slurm, prepare, run_local,
 };
 use aeps_sim::mission::Ablation;
-use aeps_sim::plan::Case;
 use aeps_sim::scenario::load_scenario;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -32,7 +31,7 @@ fn scratch(name: &str) -> PathBuf {
 fn opts(out: &Path, mcap: bool) -> SweepOptions {
     SweepOptions {
         scenario: root().join("scenarios/low.toml"),
-        sets: vec!["route.length_m=60,70".into()],
+        sets: vec![SetArg::parse("route.length_m=60,70").unwrap()],
         trials: 3,
         out: Some(out.to_path_buf()),
         threads: 2,
@@ -113,18 +112,9 @@ fn local_sweep_equals_the_merged_shards_of_each_variant() {
         for k in 1..=2 {
             let d = b.join("shards").join(&v.label).join(k.to_string());
             let ro = RunOptions {
-                scenario_path: path.clone(),
                 trials: o.trials,
-                seed: None,
-                threads: 1,
-                out: d.clone(),
-                cases: vec![Case::Normal, Case::Aeps],
-                ablation: Ablation::None,
-                mcap: true,
                 shard: (k, 2),
-                force: false,
-                progress: false,
-                model: None,
+                ..RunOptions::new(&sc, &path, d.clone())
             };
             run(&sc, &ro).unwrap();
             shards.push(d);

@@ -2,8 +2,6 @@
 //! MCAP files; the summary of a fixed seed is pinned by a snapshot.
 
 use aeps_cli::run::{RunOptions, run};
-use aeps_sim::mission::Ablation;
-use aeps_sim::plan::Case;
 use aeps_sim::scenario::{Scenario, load_scenario};
 use std::path::{Path, PathBuf};
 
@@ -18,20 +16,13 @@ fn scenario() -> Scenario {
     aeps_sim::scenario::validate(file).expect("valid")
 }
 
-fn opts(out: PathBuf, threads: usize, mcap: bool) -> RunOptions {
+fn opts(sc: &Scenario, out: PathBuf, threads: usize, mcap: bool) -> RunOptions {
     RunOptions {
-        scenario_path: PathBuf::from("scenarios/high.toml"),
         trials: 3,
-        seed: None,
         threads,
-        out,
-        cases: vec![Case::Normal, Case::Aeps],
-        ablation: Ablation::None,
         mcap,
-        shard: (1, 1),
         force: true,
-        progress: false,
-        model: None,
+        ..RunOptions::new(sc, "scenarios/high.toml", out)
     }
 }
 
@@ -62,8 +53,8 @@ fn one_and_two_threads_give_the_same_bytes() {
     let base = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
         .join(format!("aeps-threads-{}", std::process::id()));
     let (a, b) = (base.join("t1"), base.join("t2"));
-    run(&sc, &opts(a.clone(), 1, true)).expect("run on 1 thread");
-    run(&sc, &opts(b.clone(), 2, true)).expect("run on 2 threads");
+    run(&sc, &opts(&sc, a.clone(), 1, true)).expect("run on 1 thread");
+    run(&sc, &opts(&sc, b.clone(), 2, true)).expect("run on 2 threads");
     let (fa, fb) = (files(&a), files(&b));
     assert_eq!(fa.len(), 2 + 6, "summary, trials and 6 MCAPs");
     for ((na, da), (nb, db)) in fa.iter().zip(&fb) {
@@ -82,7 +73,7 @@ fn summary_snapshot() {
             .expect("scenario");
     let out = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
         .join(format!("aeps-snap-{}", std::process::id()));
-    let mut o = opts(out.clone(), 2, false);
+    let mut o = opts(&sc, out.clone(), 2, false);
     o.trials = 10;
     let s = run(&sc, &o).expect("run");
     assert!(!s.partial);
@@ -98,7 +89,7 @@ fn refuses_non_empty_output_without_force() {
         .join(format!("aeps-nonempty-{}", std::process::id()));
     std::fs::create_dir_all(&out).unwrap();
     std::fs::write(out.join("keep.txt"), "x").unwrap();
-    let mut o = opts(out.clone(), 1, false);
+    let mut o = opts(&sc, out.clone(), 1, false);
     o.force = false;
     let e = run(&sc, &o).expect_err("must refuse");
     assert!(format!("{e:#}").contains("not empty"), "{e:#}");
