@@ -98,7 +98,9 @@ pub struct RunArgs {
     /// Run only shard K of N (trial i belongs to shard i mod N + 1), e.g. 2/4.
     #[arg(long)]
     pub shard: Option<String>,
-    /// Overwrite a non-empty output folder.
+    /// Replace the run in a non-empty output folder: its summary.json, trials.csv,
+    /// run.json, MCAP logs and report/ plots are removed first, other files are kept;
+    /// a non-empty folder that holds no run is refused.
     #[arg(long)]
     pub force: bool,
     /// Print summary.json instead of the table.
@@ -204,7 +206,7 @@ pub enum Command {
         /// Shard folders, all N of them, in any order.
         #[arg(required = true)]
         shard_dirs: Vec<PathBuf>,
-        /// Write into a non-empty output folder.
+        /// Replace the run in a non-empty output folder, as `run --force` does.
         #[arg(long)]
         force: bool,
     },

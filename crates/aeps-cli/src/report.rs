@@ -20,7 +20,9 @@
 
 use crate::columns::{TrialRow, metric, mission_id, summary_metrics};
 use crate::mcap_log::TOPIC_POWER;
-use crate::run_folder::{RunFolder, read_run_folder, write_atomic};
+use crate::run_folder::{
+    REPORT_DIR, RunFolder, is_report_file, read_run_folder, remove_files, write_atomic,
+};
 use crate::stats::{Estimate, estimate};
 use crate::summary::{Summary, change_text, pct, table};
 use aeps_sim::mission::{MissionResult, Outcome};
@@ -941,24 +943,6 @@ fn html(s: &Summary, figures: &[Rendered], notes: &[String]) -> String {
 // ---------------------------------------------------------------------------------
 // The command.
 
-/// Remove the files an earlier report wrote (so a smaller mission choice leaves no
-/// stale plots); other files in the folder are left alone.
-fn clear_old(dir: &Path) -> Result<()> {
-    for e in std::fs::read_dir(dir).with_context(|| format!("cannot read {}", dir.display()))? {
-        let e = e?;
-        let name = e.file_name().to_string_lossy().to_string();
-        let ours = ["power-", "predictor-", "dist-"]
-            .iter()
-            .any(|p| name.starts_with(p))
-            && (name.ends_with(".png") || name.ends_with(".svg"));
-        if ours || name == "report.html" {
-            std::fs::remove_file(e.path())
-                .with_context(|| format!("cannot remove {}", e.path().display()))?;
-        }
-    }
-    Ok(())
-}
-
 fn read_series(folder: &RunFolder, row: &TrialRow) -> Result<PowerSeries> {
     let path = folder.dir.join(&row.mcap);
     if !path.is_file() {
@@ -977,9 +961,11 @@ pub fn report(opts: &ReportOptions) -> Result<ReportOutcome> {
     let summary = folder.summary();
     let chosen = select_missions(&folder, &opts.missions)?;
     register_font()?;
-    let dir = opts.run_dir.join("report");
+    let dir = opts.run_dir.join(REPORT_DIR);
+    // Files an earlier report wrote go (a smaller mission choice leaves no stale
+    // plots); other files in the folder stay.
+    remove_files(&dir, is_report_file)?;
     std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    clear_old(&dir)?;
     let mut figures = Vec::new();
     let mut notes = Vec::new();
 

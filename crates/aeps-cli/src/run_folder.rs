@@ -64,14 +64,107 @@ pub fn is_empty_or_missing(dir: &Path) -> Result<bool> {
         .is_none())
 }
 
-/// Make `out` ready for a new run (or merge): create it, or refuse a non-empty one
-/// unless `force`. `again` ends the refusal's message (how to choose another folder).
+/// The report's folder in a run folder.
+pub const REPORT_DIR: &str = "report";
+/// The MCAP logs' folder in a run folder.
+pub const MCAP_DIR: &str = "mcap";
+
+/// The final name of a temporary file: [`write_atomic`] writes `NAME` as
+/// `.NAME.tmp`, the MCAP logger as `.NAME.partial`.
+fn unhidden(name: &str) -> Option<&str> {
+    let hidden = name.strip_prefix('.')?;
+    hidden
+        .strip_suffix(".tmp")
+        .or_else(|| hidden.strip_suffix(".partial"))
+}
+
+/// True for a file `run` or `merge` writes at the top of a run folder (or its
+/// temporary).
+fn is_run_file(name: &str) -> bool {
+    let name = unhidden(name).unwrap_or(name);
+    [SUMMARY_JSON, TRIALS_CSV, RUN_JSON].contains(&name)
+}
+
+/// True for an MCAP log `run` writes into `mcap/` (or its temporary).
+fn is_mission_log(name: &str) -> bool {
+    let name = unhidden(name).unwrap_or(name);
+    name.starts_with("trial-") && name.ends_with(".mcap")
+}
+
+/// True for a file `aeps-cli report` writes into `report/` (or its temporary).
+#[must_use]
+pub fn is_report_file(name: &str) -> bool {
+    // The report renders a PNG as `.STEM.partial.png`.
+    if let Some(stem) = name
+        .strip_prefix('.')
+        .and_then(|n| n.strip_suffix(".partial.png"))
+    {
+        return is_report_file(&format!("{stem}.png"));
+    }
+    let name = unhidden(name).unwrap_or(name);
+    let plot = ["power-", "predictor-", "dist-"]
+        .iter()
+        .any(|p| name.starts_with(p))
+        && (name.ends_with(".png") || name.ends_with(".svg"));
+    plot || name == "report.html"
+}
+
+/// Remove the files of `dir` that `ours` names, and `dir` itself if that leaves it
+/// empty. Other files stay.
+pub fn remove_files(dir: &Path, ours: fn(&str) -> bool) -> Result<()> {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return Ok(());
+    };
+    for e in entries {
+        let e = e.with_context(|| format!("cannot read {}", dir.display()))?;
+        let name = e.file_name().to_string_lossy().into_owned();
+        if ours(&name) && e.file_type().is_ok_and(|t| t.is_file()) {
+            std::fs::remove_file(e.path())
+                .with_context(|| format!("cannot remove {}", e.path().display()))?;
+        }
+    }
+    if dir.is_dir() && is_empty_or_missing(dir)? {
+        std::fs::remove_dir(dir).with_context(|| format!("cannot remove {}", dir.display()))?;
+    }
+    Ok(())
+}
+
+/// True when `dir` holds a run: a summary.json, trials.csv or run.json, or an `mcap/`
+/// folder.
+#[must_use]
+pub fn holds_run(dir: &Path) -> bool {
+    [SUMMARY_JSON, TRIALS_CSV, RUN_JSON]
+        .iter()
+        .any(|f| dir.join(f).is_file())
+        || dir.join(MCAP_DIR).is_dir()
+}
+
+/// Make `out` ready for a new run (or merge) and create it.
+///
+/// A missing or empty folder is fine. A non-empty one is refused unless `force`, and
+/// with `force` it must hold a run ([`holds_run`]): then what a run and its report
+/// wrote there is removed first, so that the folder ends up holding only what the new
+/// run writes (summary.json, trials.csv, run.json and their temporaries, the MCAP logs
+/// of `mcap/`, the plots and report.html of `report/`). Other files are left alone; a
+/// non-empty folder that holds no run is refused even with `force`. `again` ends the
+/// refusals (how to choose another folder).
 pub fn prepare(out: &Path, force: bool, again: &str) -> Result<()> {
-    if !is_empty_or_missing(out)? && !force {
-        bail!(
-            "output folder {} is not empty: pass --force to overwrite it, or choose another{again}",
-            out.display()
-        );
+    if !is_empty_or_missing(out)? {
+        if !force {
+            bail!(
+                "output folder {} is not empty: pass --force to overwrite it, or choose another{again}",
+                out.display()
+            );
+        }
+        if !holds_run(out) {
+            bail!(
+                "output folder {} is not empty and holds no run (no {SUMMARY_JSON}, {TRIALS_CSV}, {RUN_JSON} or {MCAP_DIR}/): --force replaces only an earlier run; empty it, or choose another{again}",
+                out.display()
+            );
+        }
+        remove_files(out, is_run_file)?;
+        remove_files(&out.join(MCAP_DIR), is_mission_log)?;
+        remove_files(&out.join(REPORT_DIR), is_report_file)?;
     }
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))
 }
@@ -98,7 +191,7 @@ pub fn write_results(
 /// logs of missions in flight); returns them.
 pub fn remove_temporaries(dir: &Path) -> Result<Vec<PathBuf>> {
     let mut removed = Vec::new();
-    for folder in [dir.to_path_buf(), dir.join("mcap")] {
+    for folder in [dir.to_path_buf(), dir.join(MCAP_DIR)] {
         let Ok(entries) = std::fs::read_dir(&folder) else {
             continue;
         };
@@ -383,4 +476,41 @@ pub fn read_run_folder(dir: &Path) -> Result<RunFolder> {
         );
     }
     Ok(folder)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_files_a_run_writes_are_recognised_and_no_others() {
+        for n in [
+            "summary.json",
+            ".summary.json.tmp",
+            "trials.csv",
+            "run.json",
+        ] {
+            assert!(is_run_file(n), "{n}");
+        }
+        for n in ["notes.txt", "summary.json.bak", ".run.json", "sweep.json"] {
+            assert!(!is_run_file(n), "{n}");
+        }
+        for n in ["trial-00003-aeps.mcap", ".trial-00003-aeps.mcap.partial"] {
+            assert!(is_mission_log(n), "{n}");
+        }
+        assert!(!is_mission_log("mine.mcap"));
+        for n in [
+            "power-trial-00000-aeps.png",
+            "dist-agility.svg",
+            ".dist-agility.svg.tmp",
+            ".predictor-scatter.partial.png",
+            "report.html",
+            ".report.html.tmp",
+        ] {
+            assert!(is_report_file(n), "{n}");
+        }
+        for n in ["power.png", "notes.html", "dist-agility.txt"] {
+            assert!(!is_report_file(n), "{n}");
+        }
+    }
 }
