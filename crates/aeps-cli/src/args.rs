@@ -1,6 +1,10 @@
 //! The command line as clap reads it: raw arguments, not yet checked against each
 //! other or the file system. [`crate::options`] turns them into validated options
 //! before anything runs (ripgrep's low-level and high-level arguments).
+#![allow(
+    rustdoc::invalid_html_tags,
+    reason = "the doc comments are clap's --help text, where <scenario name> is a placeholder"
+)]
 
 use crate::sweep::Emit;
 use aeps_sim::mission::Ablation;

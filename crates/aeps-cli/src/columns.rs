@@ -153,25 +153,21 @@ fn read_name<T: DeserializeOwned>(text: &str) -> Result<T, String> {
         .map_err(|e| e.to_string())
 }
 
-impl CellValue for Case {
-    const NUMERIC: bool = false;
-    fn write(&self) -> String {
-        self.name().to_string()
-    }
-    fn read(text: &str) -> Result<Self, String> {
-        read_name(text)
-    }
+/// Enums written by `name()` and read by their serde name (the same spelling).
+macro_rules! by_name {
+    ($($t:ty),*) => {$(
+        impl CellValue for $t {
+            const NUMERIC: bool = false;
+            fn write(&self) -> String {
+                self.name().to_string()
+            }
+            fn read(text: &str) -> Result<Self, String> {
+                read_name(text)
+            }
+        }
+    )*};
 }
-
-impl CellValue for Outcome {
-    const NUMERIC: bool = false;
-    fn write(&self) -> String {
-        self.name().to_string()
-    }
-    fn read(text: &str) -> Result<Self, String> {
-        read_name(text)
-    }
-}
+by_name!(Case, Outcome);
 
 /// [`CellValue::NUMERIC`] of the field `field` reads.
 const fn numeric<T: CellValue>(_field: fn(&MissionResult) -> &T) -> bool {

@@ -1,8 +1,22 @@
 //! # aeps-cli: the command-line front end of the AEPS engine
 //!
-//! A thin binary over the libraries: it parses arguments into validated options, runs
-//! paired missions in parallel ([`run`]), aggregates them ([`stats`]) and writes MCAP
-//! logs ([`mcap_log`]). It owns no physics.
+//! A thin binary over the libraries (ripgrep's layout): raw arguments ([`args`]) become
+//! validated options ([`options`]) before anything runs; the commands then wire the
+//! libraries together and write files. It owns no physics.
+//!
+//! The modules, in the order a run's data takes:
+//!
+//! - [`args`], [`options`]: the command line, raw and validated.
+//! - [`run`]: paired missions in parallel on a thread pool, `--resume`.
+//! - [`mcap_log`]: one MCAP log per mission, in Foxglove schemas.
+//! - [`columns`], [`csv`]: the result columns of trials.csv, declared once (writer,
+//!   reader, summary metrics, docs/trials-columns.md).
+//! - [`stats`], [`summary`]: aggregates per case and AEPS vs normal; summary.json and
+//!   the printed table.
+//! - [`run_folder`]: the folder a run writes (atomic writes, `--force`, reading back).
+//! - [`merge`], [`sweep`], [`report`]: commands over run folders: shards joined, a
+//!   parameter grid, plots and report.html.
+//! - [`train`], [`schema`]: the predictors' training and the scenario's JSON Schema.
 pub mod args;
 pub mod columns;
 pub mod csv;

@@ -267,6 +267,16 @@ pub fn change_text(r: &RelativeChange) -> String {
     format!("{} [{}, {}]", pct(r.change), pct(r.ci_low), pct(r.ci_high))
 }
 
+impl Summary {
+    /// AEPS against normal for metric `m` ([`change_text`]); `-` when not compared.
+    #[must_use]
+    pub fn change_text(&self, m: &str) -> String {
+        self.relative_change
+            .get(m)
+            .map_or("-".to_string(), change_text)
+    }
+}
+
 impl CaseSummary {
     /// Successes with their Wilson interval, `9/10 [0.60, 0.98]`.
     #[must_use]
@@ -335,10 +345,7 @@ pub fn table(s: &Summary) -> String {
             })
     };
     for (label, m, paper) in rows {
-        let rc = s
-            .relative_change
-            .get(m)
-            .map_or("-".to_string(), change_text);
+        let rc = s.change_text(m);
         o.push_str(&format!(
             "{label:<24} {:>26} {:>26} {:>28} {:>9}\n",
             cell("normal", m),

@@ -1,0 +1,360 @@
+//! `aeps-cli report`: plots of a run folder, as PNG and SVG files and one
+//! self-contained `report.html`, written to `RUN_DIR/report/`.
+//!
+//! | file | from | what |
+//! |---|---|---|
+//! | `power-<mission>.{png,svg}` | the mission's MCAP, `/power` | power per source (fuel cell, battery, capacitor), load and unmet load, and the SOC of capacitor and battery over time: the paper's power-distribution figure |
+//! | `predictor-<mission>.{png,svg}` | AEPS missions' MCAP, `/power` | predicted (`predicted_w`) against flown (`load_w`) power over time, and the error |
+//! | `predictor-scatter.{png,svg}` | up to [`SCATTER_MISSIONS`] AEPS MCAPs | predicted against flown power, every sample (thinned to [`SCATTER_POINTS`]) |
+//! | `dist-<metric>.{png,svg}` | trials.csv | strip plot per case: one dot per mission (filled: success), mean and 95 % interval |
+//! | `report.html` | all of the above | the summary table and the PNGs as `data:` URIs, no external resources |
+//!
+//! A mission is named as its MCAP file is, without folder and extension:
+//! `trial-00000-aeps`. By default the report plots the lowest trial of each case.
+//! A run made with `--no-mcap` has no time series: the report skips those plots and
+//! says so.
+//!
+//! **Determinism.** Text is drawn with an embedded font (DejaVu Sans, pure-Rust
+//! rasterizer), no system font is looked up, nothing depends on the clock or the host:
+//! the same run folder gives byte-identical files.
+//!
+//! The parts: `series` reads the time series, `plots` draws the figures, `html` writes
+//! the page.
+
+mod html;
+mod plots;
+mod series;
+
+pub use html::{base64, html_escape};
+pub use series::{PowerSeries, read_power_series};
+
+use crate::columns::{TrialRow, metric, mission_id};
+use crate::mcap_log::TOPIC_POWER;
+use crate::run_folder::{
+    REPORT_DIR, RunFolder, is_report_file, read_run_folder, remove_files, write_atomic,
+};
+use crate::stats::estimate;
+use aeps_sim::mission::Outcome;
+use aeps_sim::plan::Case;
+use anyhow::{Context, Result, anyhow, bail};
+use plots::{
+    DistFigure, PowerFigure, PredictorFigure, Rendered, ScatterFigure, Strip, describe,
+    register_font, render,
+};
+use std::path::PathBuf;
+
+/// AEPS missions read for the predicted-vs-flown scatter plot (lowest trials first).
+pub const SCATTER_MISSIONS: usize = 10;
+/// Most points drawn in the scatter plot (every k-th sample beyond that).
+pub const SCATTER_POINTS: usize = 6000;
+/// Metrics given a distribution plot, from trials.csv.
+pub const DIST_METRICS: [(&str, &str); 4] = [
+    ("duration_s", "mission duration (s)"),
+    ("safety_min_m", "safety S_min (m)"),
+    ("agility", "agility A"),
+    ("predictor_mae_w", "predictor MAE (W)"),
+];
+
+/// What to report on.
+#[derive(Clone, Debug, Default)]
+pub struct ReportOptions {
+    /// The run folder (as written by `aeps-cli run` or `aeps-cli merge`).
+    pub run_dir: PathBuf,
+    /// Missions to plot over time, e.g. `trial-00000-aeps`; empty: the lowest trial of
+    /// each case.
+    pub missions: Vec<String>,
+}
+
+/// What [`report`] wrote.
+#[derive(Clone, Debug)]
+pub struct ReportOutcome {
+    /// `RUN_DIR/report`.
+    pub dir: PathBuf,
+    /// Files written, relative to [`ReportOutcome::dir`], in order.
+    pub files: Vec<String>,
+    /// What was skipped and why.
+    pub notes: Vec<String>,
+}
+
+/// Parse a mission name: `trial-00000-aeps`, also with `mcap/` and `.mcap` around it.
+pub fn parse_mission_id(s: &str) -> Result<(u64, Case)> {
+    let bare = s
+        .trim()
+        .trim_start_matches("mcap/")
+        .trim_end_matches(".mcap");
+    let bad = || {
+        anyhow!(
+            "--missions: {s:?} is not a mission name like trial-00000-aeps or trial-00003-normal"
+        )
+    };
+    let rest = bare.strip_prefix("trial-").ok_or_else(bad)?;
+    let (num, case) = rest.split_once('-').ok_or_else(bad)?;
+    let trial: u64 = num.parse().map_err(|_| bad())?;
+    let case = match case {
+        "normal" => Case::Normal,
+        "aeps" => Case::Aeps,
+        _ => return Err(bad()),
+    };
+    Ok((trial, case))
+}
+
+fn select_missions(folder: &RunFolder, asked: &[String]) -> Result<Vec<(u64, Case)>> {
+    if asked.is_empty() {
+        let mut out = Vec::new();
+        for case in &folder.header.run.cases {
+            if let Some(((t, c), _)) = folder.rows.iter().find(|((_, c), _)| c == case) {
+                out.push((*t, *c));
+            }
+        }
+        return Ok(out);
+    }
+    let mut out = Vec::new();
+    for s in asked {
+        let key = parse_mission_id(s)?;
+        if !folder.rows.contains_key(&key) {
+            let have: Vec<String> = folder
+                .rows
+                .keys()
+                .take(6)
+                .map(|(t, c)| mission_id(*t, *c))
+                .collect();
+            let more = if folder.rows.len() > have.len() {
+                ", ..."
+            } else {
+                ""
+            };
+            bail!(
+                "--missions: {} is not in {}/trials.csv (missions there: {}{more})",
+                mission_id(key.0, key.1),
+                folder.dir.display(),
+                have.join(", ")
+            );
+        }
+        if !out.contains(&key) {
+            out.push(key);
+        }
+    }
+    Ok(out)
+}
+
+fn read_series(folder: &RunFolder, row: &TrialRow) -> Result<PowerSeries> {
+    let path = folder.dir.join(&row.mcap);
+    if !path.is_file() {
+        bail!(
+            "{} is missing (trials.csv lists it for {})",
+            path.display(),
+            mission_id(row.result.trial, row.result.case)
+        );
+    }
+    read_power_series(&path)
+}
+
+/// The figures and notes of a report, as they are made.
+struct Page {
+    /// `RUN_DIR/report`.
+    dir: PathBuf,
+    figures: Vec<Rendered>,
+    notes: Vec<String>,
+}
+
+impl Page {
+    fn note(&mut self, n: impl Into<String>) {
+        self.notes.push(n.into());
+    }
+}
+
+/// Power and predictor time series of the chosen missions.
+fn mission_figures(page: &mut Page, folder: &RunFolder, chosen: &[(u64, Case)]) -> Result<()> {
+    for key in chosen {
+        let row = &folder.rows[key];
+        let id = mission_id(key.0, key.1);
+        let s = read_series(folder, row)?;
+        if s.t_s.is_empty() {
+            page.note(format!(
+                "{id}: its MCAP holds no {TOPIC_POWER} messages; no time series."
+            ));
+            continue;
+        }
+        let cap = format!(
+            "Power at the bus by source, load and unmet load, and capacitor and battery SOC over time, {}, from {}.",
+            describe(&row.result),
+            row.mcap
+        );
+        let fig = PowerFigure {
+            result: &row.result,
+            s: &s,
+        };
+        page.figures
+            .push(render(&page.dir, &format!("power-{id}"), cap, &fig)?);
+        if key.1 == Case::Aeps {
+            let cap = format!(
+                "The current plan's predicted power for now (predicted_w) against the power flown (load_w), and their difference, {}.",
+                describe(&row.result)
+            );
+            let fig = PredictorFigure {
+                result: &row.result,
+                s: &s,
+            };
+            page.figures
+                .push(render(&page.dir, &format!("predictor-{id}"), cap, &fig)?);
+        }
+    }
+    Ok(())
+}
+
+/// Predicted against flown power of the lowest AEPS trials.
+fn scatter_figure(page: &mut Page, folder: &RunFolder) -> Result<()> {
+    let aeps: Vec<&TrialRow> = folder
+        .rows
+        .values()
+        .filter(|r| r.result.case == Case::Aeps)
+        .take(SCATTER_MISSIONS)
+        .collect();
+    if aeps.is_empty() {
+        page.note("The run has no AEPS missions: no predicted-vs-flown plots.");
+        return Ok(());
+    }
+    let mut all = Vec::new();
+    let (mut sum, mut n) = (0.0, 0usize);
+    for r in &aeps {
+        let s = read_series(folder, r)?;
+        for (l, p) in s.load_w.iter().zip(&s.predicted_w) {
+            if l.is_finite() && p.is_finite() {
+                all.push((*l, *p));
+                sum += (p - l).abs();
+                n += 1;
+            }
+        }
+    }
+    if all.is_empty() {
+        page.note(
+            "The AEPS missions' MCAPs hold no predicted power: no predicted-vs-flown scatter plot.",
+        );
+        return Ok(());
+    }
+    let stride = all.len().div_ceil(SCATTER_POINTS);
+    let points: Vec<(f64, f64)> = all.iter().step_by(stride).copied().collect();
+    let fig = ScatterFigure {
+        points,
+        missions: aeps.len(),
+        samples: all.len(),
+        mae_w: sum / n as f64,
+    };
+    let cap = format!(
+        "Predicted (predicted_w) against flown (load_w) power of every logged sample of the {} AEPS mission(s) with the lowest trial numbers (at most {SCATTER_MISSIONS}); the line is a perfect prediction.",
+        aeps.len()
+    );
+    page.figures
+        .push(render(&page.dir, "predictor-scatter", cap, &fig)?);
+    Ok(())
+}
+
+/// One strip plot per [`DIST_METRICS`] metric, from trials.csv.
+fn dist_figures(page: &mut Page, folder: &RunFolder) -> Result<()> {
+    for (m, label) in DIST_METRICS {
+        let Some(metric) = metric(m) else {
+            bail!("report: {m} is no metric of trials.csv (a bug)");
+        };
+        let strips: Vec<Strip> = folder
+            .header
+            .run
+            .cases
+            .iter()
+            .map(|case| {
+                let points: Vec<(u64, f64, bool)> = folder
+                    .rows
+                    .values()
+                    .filter(|r| r.result.case == *case)
+                    .map(|r| {
+                        let ok = r.result.outcome == Outcome::Success;
+                        (r.result.trial, metric.value(&r.result), ok)
+                    })
+                    .filter(|p| p.1.is_finite())
+                    .collect();
+                let est = estimate(&points.iter().map(|p| p.1).collect::<Vec<_>>());
+                Strip {
+                    case: *case,
+                    points,
+                    est,
+                }
+            })
+            .filter(|s| !s.points.is_empty())
+            .collect();
+        if strips.is_empty() {
+            if !folder.rows.is_empty() {
+                page.note(format!(
+                    "No finite {m} values in trials.csv: no distribution plot of it."
+                ));
+            }
+            continue;
+        }
+        let cap =
+            format!("Distribution of {label} ({m} in trials.csv) per case, one dot per mission.");
+        let fig = DistFigure { label, strips };
+        page.figures
+            .push(render(&page.dir, &format!("dist-{m}"), cap, &fig)?);
+    }
+    Ok(())
+}
+
+/// Write the report of `opts.run_dir` into `RUN_DIR/report/`.
+pub fn report(opts: &ReportOptions) -> Result<ReportOutcome> {
+    let folder = read_run_folder(&opts.run_dir)?;
+    let summary = folder.summary();
+    let chosen = select_missions(&folder, &opts.missions)?;
+    register_font()?;
+    let dir = opts.run_dir.join(REPORT_DIR);
+    // Files an earlier report wrote go (a smaller mission choice leaves no stale
+    // plots); other files in the folder stay.
+    remove_files(&dir, is_report_file)?;
+    std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let mut page = Page {
+        dir,
+        figures: Vec::new(),
+        notes: Vec::new(),
+    };
+    if folder.rows.is_empty() {
+        page.note("trials.csv holds no missions yet: nothing to plot.");
+    } else if !folder.has_mcap() {
+        page.note("This run wrote no MCAP logs (--no-mcap): the per-mission power, SOC and predictor time-series plots are skipped.");
+    } else {
+        mission_figures(&mut page, &folder, &chosen)?;
+        scatter_figure(&mut page, &folder)?;
+    }
+    dist_figures(&mut page, &folder)?;
+    let Page {
+        dir,
+        figures,
+        notes,
+    } = page;
+    write_atomic(
+        &dir.join("report.html"),
+        html::html(&summary, &figures, &notes).as_bytes(),
+    )?;
+    let mut files: Vec<String> = figures
+        .iter()
+        .flat_map(|f| [format!("{}.png", f.stem), format!("{}.svg", f.stem)])
+        .collect();
+    files.push("report.html".to_string());
+    Ok(ReportOutcome { dir, files, notes })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn mission_names_round_trip() {
+        assert_eq!(
+            parse_mission_id("trial-00012-aeps").unwrap(),
+            (12, Case::Aeps)
+        );
+        assert_eq!(
+            parse_mission_id("mcap/trial-00003-normal.mcap").unwrap(),
+            (3, Case::Normal)
+        );
+        assert_eq!(mission_id(12, Case::Aeps), "trial-00012-aeps");
+        assert!(parse_mission_id("trial-1-fast").is_err());
+        assert!(parse_mission_id("00001-aeps").is_err());
+    }
+}

@@ -1,0 +1,179 @@
+//! Flying a run's missions on a thread pool and writing its folder as they finish:
+//! run.json first, then trials.csv and summary.json after every mission.
+
+use super::{INTERRUPTED, RunOptions};
+use crate::columns::mcap_name;
+use crate::mcap_log::{McapLogOptions, McapLogger};
+use crate::run_folder::{self, RunConfig, write_atomic};
+use crate::summary::Summary;
+use aeps_sim::mission::{Mission, MissionResult, MissionSpec};
+use aeps_sim::plan::Case;
+use aeps_sim::scenario::Scenario;
+use aeps_sim::seeds::Seeds;
+use aeps_sim::telemetry::NullObserver;
+use anyhow::{Context, Result};
+use std::collections::BTreeMap;
+
+/// Fly one mission, with its MCAP log if asked.
+fn fly(sc: &Scenario, opts: &RunOptions, trial: u64, case: Case) -> Result<MissionResult> {
+    // Each mission loads its own copy of the model (a small file): predictors are
+    // `Send`, not shared between threads, and loading is deterministic.
+    let learned = match (&opts.model, case) {
+        (Some(path), Case::Aeps) => Some(
+            aeps_nn::load_predictor(path).with_context(|| format!("loading {}", path.display()))?,
+        ),
+        _ => None,
+    };
+    let spec = MissionSpec::new(sc, case, trial)
+        .seeds(Seeds::new(opts.master_seed))
+        .ablation(opts.ablation)
+        .predictor(learned.as_deref());
+    if opts.mcap {
+        let path = opts.out.join(mcap_name(trial, case));
+        let options = McapLogOptions {
+            uav_size_m: sc.airframe.size_m,
+            ..McapLogOptions::default()
+        };
+        let mut log = McapLogger::create_with_options(&path, options)
+            .with_context(|| format!("cannot create {}", path.display()))?;
+        let r = Mission::run(&spec, &mut log)
+            .with_context(|| format!("trial {trial} ({})", case.name()))?;
+        log.finish()
+            .with_context(|| format!("cannot finish {}", path.display()))?;
+        Ok(r)
+    } else {
+        Ok(Mission::run(&spec, &mut NullObserver)
+            .with_context(|| format!("trial {trial} ({})", case.name()))?)
+    }
+}
+
+/// run.json: the facts of the run that are not results (version, state, wall time,
+/// threads, host) and its [`RunConfig`].
+fn run_json(
+    opts: &RunOptions,
+    config: &RunConfig,
+    started: std::time::Instant,
+    (state, missions, resumed_with): (&str, usize, usize),
+) -> Result<()> {
+    let wall = started.elapsed().as_secs_f64();
+    let json = serde_json::json!({
+        "version": env!("CARGO_PKG_VERSION"),
+        "state": state,
+        "wall_time_s": wall,
+        "threads": opts.threads,
+        "host": std::env::var("HOSTNAME").unwrap_or_default(),
+        "missions": missions,
+        "resumed_with": resumed_with,
+        "missions_per_s": (missions - resumed_with.min(missions)) as f64 / wall.max(1e-9),
+        "config": config,
+    });
+    write_atomic(
+        &opts.out.join(run_folder::RUN_JSON),
+        serde_json::to_string_pretty(&json)?.as_bytes(),
+    )
+}
+
+fn progress_bar(opts: &RunOptions, planned: usize, done: usize) -> indicatif::ProgressBar {
+    let bar = if opts.progress {
+        let b = indicatif::ProgressBar::new(planned as u64);
+        b.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{bar:40} {pos}/{len} missions  {elapsed} elapsed, ~{eta} left  {msg}",
+            )
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        b
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    bar.set_position(done as u64);
+    bar
+}
+
+/// Fly the missions of `opts` that `results` does not hold yet and write the folder;
+/// returns the final summary.
+pub(super) fn execute(
+    sc: &Scenario,
+    opts: &RunOptions,
+    config: &RunConfig,
+    mut results: BTreeMap<(u64, Case), MissionResult>,
+) -> Result<Summary> {
+    if let Some(p) = &opts.model {
+        aeps_nn::load_predictor(p)
+            .with_context(|| format!("loading the predictor model {}", p.display()))?;
+    }
+    let header = opts.header(sc, opts.predictor_name());
+    let all_jobs = header.missions();
+    let planned = all_jobs.len();
+    let resumed_with = results.len();
+    let jobs: Vec<(u64, Case)> = all_jobs
+        .into_iter()
+        .filter(|j| !results.contains_key(j))
+        .collect();
+    let started = std::time::Instant::now();
+    run_json(
+        opts,
+        config,
+        started,
+        ("running", results.len(), resumed_with),
+    )?;
+    if opts.mcap {
+        std::fs::create_dir_all(opts.out.join("mcap"))
+            .with_context(|| format!("cannot create {}/mcap", opts.out.display()))?;
+    }
+    let write = |results: &BTreeMap<(u64, Case), MissionResult>| {
+        run_folder::write_results(&opts.out, &header, opts.mcap, results, planned)
+    };
+    write(&results)?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(opts.threads)
+        .build()
+        .context("cannot start worker threads")?;
+    let bar = progress_bar(opts, planned, resumed_with);
+    let (tx, rx) = std::sync::mpsc::channel::<(u64, Case, Result<MissionResult>)>();
+    let mut first_error: Option<anyhow::Error> = None;
+    pool.in_place_scope(|s| {
+        for (trial, case) in jobs.iter().copied() {
+            let tx = tx.clone();
+            s.spawn(move |_| {
+                if INTERRUPTED.load(std::sync::atomic::Ordering::SeqCst) {
+                    return;
+                }
+                let r = fly(sc, opts, trial, case);
+                let _ = tx.send((trial, case, r));
+            });
+        }
+        drop(tx);
+        for (trial, case, r) in rx.iter() {
+            match r {
+                Ok(res) => {
+                    bar.set_message(format!(
+                        "last: trial {trial} {} {}",
+                        case.name(),
+                        res.outcome.name()
+                    ));
+                    results.insert((trial, case), res);
+                    if let Err(e) = write(&results) {
+                        first_error.get_or_insert(e);
+                    }
+                }
+                Err(e) => {
+                    first_error.get_or_insert(e);
+                }
+            }
+            bar.inc(1);
+        }
+    });
+    bar.finish_and_clear();
+    let summary = write(&results)?;
+    let state = if results.len() < planned {
+        "partial"
+    } else {
+        "complete"
+    };
+    run_json(opts, config, started, (state, results.len(), resumed_with))?;
+    match first_error {
+        Some(e) => Err(e),
+        None => Ok(summary),
+    }
+}
