@@ -6,27 +6,14 @@ use aeps_cli::merge::{MergeOptions, merge};
 use aeps_cli::run::{RunOptions, run};
 use aeps_cli::run_folder::read_run_folder;
 use aeps_sim::plan::Case;
-use aeps_sim::scenario::{Scenario, parse_scenario};
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
-/// scenarios/low.toml with a 60 m route, so a mission takes a fraction of a second.
-fn short_scenario() -> Scenario {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/low.toml");
-    let src = std::fs::read_to_string(&path).unwrap();
-    let short = src.replacen("length_m = 400.0", "length_m = 60.0", 1);
-    assert_ne!(
-        src, short,
-        "low.toml no longer sets route length_m = 400.0; update this test"
-    );
-    parse_scenario(&short, "low-short.toml").unwrap()
-}
+mod common;
+use common::low_short as short_scenario;
 
 fn scratch(name: &str) -> PathBuf {
-    let d = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
-        .join(format!("aeps-merge-test-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
+    common::scratch("merge-test", name)
 }
 
 fn opts(out: &Path, trials: u64, shard: (u64, u64), mcap: bool) -> RunOptions {

@@ -5,27 +5,14 @@
 
 use aeps_cli::report::{ReportOptions, base64, read_power_series, report};
 use aeps_cli::run::{RunOptions, run};
-use aeps_sim::scenario::{Scenario, parse_scenario};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-/// scenarios/low.toml with a 60 m route, so a mission takes a fraction of a second.
-fn short_scenario() -> Scenario {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/low.toml");
-    let src = std::fs::read_to_string(&path).unwrap();
-    let short = src.replacen("length_m = 400.0", "length_m = 60.0", 1);
-    assert_ne!(
-        src, short,
-        "low.toml no longer sets route length_m = 400.0; update this test"
-    );
-    parse_scenario(&short, "low-short.toml").unwrap()
-}
+mod common;
+use common::low_short as short_scenario;
 
 fn scratch(name: &str) -> PathBuf {
-    let d = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
-        .join(format!("aeps-report-test-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
+    common::scratch("report-test", name)
 }
 
 fn fly(out: &Path, trials: u64, mcap: bool) {

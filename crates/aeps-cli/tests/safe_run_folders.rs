@@ -5,22 +5,13 @@
 
 use aeps_cli::report::{ReportOptions, report};
 use aeps_cli::run::{RunOptions, run};
-use aeps_sim::scenario::{Scenario, parse_scenario};
 use std::path::{Path, PathBuf};
 
-fn low_short() -> Scenario {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/low.toml");
-    let src = std::fs::read_to_string(&path).unwrap();
-    let short = src.replacen("length_m = 400.0", "length_m = 60.0", 1);
-    assert_ne!(src, short, "low.toml no longer sets route length_m = 400.0");
-    parse_scenario(&short, "low-short.toml").unwrap()
-}
+mod common;
+use common::low_short;
 
 fn scratch(name: &str) -> PathBuf {
-    let d = PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
-        .join(format!("aeps-safe-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
+    common::scratch("safe", name)
 }
 
 /// Every file under `dir`, relative, sorted.

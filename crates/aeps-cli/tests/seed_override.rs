@@ -7,16 +7,13 @@ use aeps_cli::run_folder::read_config;
 use aeps_sim::scenario::{Scenario, parse_scenario};
 use std::path::{Path, PathBuf};
 
+mod common;
+
+/// scenarios/low.toml with a 60 m route and, if given, another master seed in the file.
 fn low_short(seed: Option<u64>) -> Scenario {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/low.toml");
-    let src = std::fs::read_to_string(&path).unwrap();
-    let mut short = src.replacen("length_m = 400.0", "length_m = 60.0", 1);
-    assert_ne!(src, short, "low.toml no longer sets route length_m = 400.0");
+    let mut short = common::low_short_text();
     if let Some(s) = seed {
-        let old = format!(
-            "master_seed = {}",
-            parse_scenario(&src, "low").unwrap().master_seed
-        );
+        let old = format!("master_seed = {}", common::low_short().master_seed);
         assert!(short.contains(&old), "low.toml no longer says {old}");
         short = short.replacen(&old, &format!("master_seed = {s}"), 1);
     }
@@ -24,10 +21,7 @@ fn low_short(seed: Option<u64>) -> Scenario {
 }
 
 fn scratch(name: &str) -> PathBuf {
-    let d = PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
-        .join(format!("aeps-seed-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
+    common::scratch("seed", name)
 }
 
 #[test]

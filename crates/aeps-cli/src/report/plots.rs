@@ -134,6 +134,28 @@ fn draw_lines<'a, DB: DrawingBackend + 'a>(
     Ok(())
 }
 
+/// A chart over simulation time `0..t_end` and `y`: the upper one of a figure with its
+/// caption (text, size), or the lower one without, with room for the time axis.
+fn time_chart<'a, DB: DrawingBackend + 'a>(
+    area: &'a DrawingArea<DB, Shift>,
+    caption: Option<(String, u32)>,
+    t_end: f64,
+    y: (f64, f64),
+) -> Result<Chart<'a, DB>, String> {
+    let mut b = ChartBuilder::on(area);
+    let x_labels = if let Some((text, size)) = caption {
+        b.caption(text, (FAMILY, size));
+        30
+    } else {
+        40
+    };
+    b.margin(12)
+        .x_label_area_size(x_labels)
+        .y_label_area_size(70)
+        .build_cartesian_2d(0.0..t_end, y.0..y.1)
+        .map_err(err)
+}
+
 /// The usual axes: tick labels, axis descriptions, a faint grid.
 fn mesh<'a, DB: DrawingBackend + 'a>(
     chart: &mut Chart<'a, DB>,
@@ -224,16 +246,8 @@ impl Figure for PowerFigure<'_> {
             ],
             (0.0, 1.0),
         );
-        let mut c = ChartBuilder::on(&top)
-            .caption(
-                format!("Power by source: {}", describe(self.result)),
-                (FAMILY, 22),
-            )
-            .margin(12)
-            .x_label_area_size(30)
-            .y_label_area_size(70)
-            .build_cartesian_2d(0.0..t_end, y.0..y.1)
-            .map_err(err)?;
+        let caption = format!("Power by source: {}", describe(self.result));
+        let mut c = time_chart(&top, Some((caption, 22)), t_end, y)?;
         mesh(&mut c, None, "power at the bus (W)")?;
         zero_line(&mut c, t_end)?;
         draw_lines(&mut c, &s.t_s, &s.load_w, C_LOAD, 1, "load")?;
@@ -256,12 +270,7 @@ impl Figure for PowerFigure<'_> {
         )?;
         draw_lines(&mut c, &s.t_s, &s.unmet_w, C_UNMET, 1, "unmet load")?;
         legend(&mut c)?;
-        let mut c = ChartBuilder::on(&bottom)
-            .margin(12)
-            .x_label_area_size(40)
-            .y_label_area_size(70)
-            .build_cartesian_2d(0.0..t_end, 0.0..1.0)
-            .map_err(err)?;
+        let mut c = time_chart(&bottom, None, t_end, (0.0, 1.0))?;
         mesh(&mut c, Some("simulation time (s)"), "state of charge")?;
         draw_lines(
             &mut c,
@@ -297,20 +306,12 @@ impl Figure for PredictorFigure<'_> {
             .collect();
         let (top, bottom) = root.split_vertically(480);
         let y = span([&s.load_w[..], &s.predicted_w], (0.0, 1.0));
-        let mut c = ChartBuilder::on(&top)
-            .caption(
-                format!(
-                    "Predicted vs flown: {}; MAE {m:.2} W ({n} logged samples; {:.2} W every step)",
-                    describe(self.result),
-                    self.result.predictor_mae_w
-                ),
-                (FAMILY, 18),
-            )
-            .margin(12)
-            .x_label_area_size(30)
-            .y_label_area_size(70)
-            .build_cartesian_2d(0.0..t_end, y.0..y.1)
-            .map_err(err)?;
+        let caption = format!(
+            "Predicted vs flown: {}; MAE {m:.2} W ({n} logged samples; {:.2} W every step)",
+            describe(self.result),
+            self.result.predictor_mae_w
+        );
+        let mut c = time_chart(&top, Some((caption, 18)), t_end, y)?;
         mesh(&mut c, None, "power (W)")?;
         draw_lines(&mut c, &s.t_s, &s.load_w, C_LOAD, 1, "flown (load_w)")?;
         draw_lines(
@@ -323,12 +324,7 @@ impl Figure for PredictorFigure<'_> {
         )?;
         legend(&mut c)?;
         let e = span([&error[..]], (-1.0, 1.0));
-        let mut c = ChartBuilder::on(&bottom)
-            .margin(12)
-            .x_label_area_size(40)
-            .y_label_area_size(70)
-            .build_cartesian_2d(0.0..t_end, e.0..e.1)
-            .map_err(err)?;
+        let mut c = time_chart(&bottom, None, t_end, e)?;
         mesh(&mut c, Some("simulation time (s)"), "predicted - flown (W)")?;
         zero_line(&mut c, t_end)?;
         draw_lines(&mut c, &s.t_s, &error, C_UNMET, 1, "error")?;
