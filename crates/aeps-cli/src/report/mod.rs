@@ -357,4 +357,14 @@ mod tests {
         assert!(parse_mission_id("trial-1-fast").is_err());
         assert!(parse_mission_id("00001-aeps").is_err());
     }
+
+    #[test]
+    fn distribution_plots_are_of_metrics() {
+        for (m, _) in DIST_METRICS {
+            assert!(
+                metric(m).is_some(),
+                "{m} is no numeric column of trials.csv"
+            );
+        }
+    }
 }

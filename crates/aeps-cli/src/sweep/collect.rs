@@ -245,3 +245,16 @@ pub fn collect(dir: &Path) -> Result<SweepTable> {
         text,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::columns::SUMMARY_METRICS;
+
+    #[test]
+    fn the_table_shows_metrics_of_the_summary() {
+        for (_, m) in TABLE_METRICS {
+            assert!(SUMMARY_METRICS.contains(&m), "{m} is no summary metric");
+        }
+    }
+}
