@@ -1,14 +1,13 @@
 //! `aeps-cli merge`: join the folders of `run --shard K/N` into the folder an unsharded
 //! run with the same seed and options would have written.
 //!
-//! A run folder is read back through [`read_run_folder`]: the header fields of its
-//! `summary.json` ([`RunHeader`]) and every row of its `trials.csv`, parsed into the
-//! [`MissionResult`] it was written from ([`parse_trials_csv`]). Floats in trials.csv
-//! are written by `serde_json` in their shortest round-trip form, so parsing them gives
-//! back the very same bits, and [`crate::run::summarize`] over the parsed rows gives the
-//! same bytes as over the original results. [`read_run_folder`] proves it for every
-//! folder it reads: it writes the rows back with [`crate::run::trials_csv`] and the
-//! summary with [`crate::run::summarize`] and refuses the folder unless both equal the
+//! Each shard folder is read back through [`read_run_folder`]: the head of its
+//! `summary.json` and every row of its `trials.csv`, parsed into the result it was
+//! written from ([`crate::columns`]). Floats in trials.csv are written in their
+//! shortest round-trip form, so parsing them gives back the very same bits, and
+//! [`crate::summary::summarize`] over the parsed rows gives the same bytes as over the
+//! original results. [`read_run_folder`] proves it for every folder it reads: it
+//! writes the rows and the summary back and refuses the folder unless both equal the
 //! files on disk.
 //!
 //! [`merge`] then checks that the shards belong together (same scenario, master seed,
@@ -16,546 +15,13 @@
 //! partial), writes `summary.json` and `trials.csv` of shard `1/1`, and hard-links (or,
 //! across file systems, copies) the MCAP logs.
 
-use crate::run::{
-    CSV_COLUMNS, RunOptions, SUMMARY_SCHEMA_VERSION, Summary, mcap_name, summarize, trials_csv,
-    write_atomic,
-};
-use aeps_sim::mission::{Ablation, MissionResult};
+use crate::columns::TrialRow;
+use crate::run_folder::{self, RunFolder, read_run_folder, write_atomic};
+use crate::summary::Summary;
 use aeps_sim::plan::Case;
-use aeps_sim::scenario::{Scenario, parse_scenario};
-use aeps_sim::seeds::Seeds;
-use anyhow::{Context, Result, anyhow, bail};
-use serde::Deserialize;
-use std::collections::{BTreeMap, BTreeSet};
+use anyhow::{Context, Result, bail};
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-
-/// The fields of a run folder's `summary.json` that say what was run.
-#[derive(Clone, Debug, PartialEq)]
-pub struct RunHeader {
-    /// Layout version of summary.json.
-    pub schema_version: u32,
-    /// Scenario name.
-    pub scenario: String,
-    /// Master seed.
-    pub master_seed: u64,
-    /// Trials asked for (of the whole run, not of the shard).
-    pub trials_requested: u64,
-    /// Shard `(k, n)`, 1-based k.
-    pub shard: (u64, u64),
-    /// Missions finished.
-    pub missions_done: usize,
-    /// Missions planned in this folder.
-    pub missions_planned: usize,
-    /// True while missions are missing.
-    pub partial: bool,
-    /// AEPS ablation.
-    pub ablation: Ablation,
-    /// Predictor of the AEPS case.
-    pub predictor: String,
-    /// Cases flown, in [`Case`] order.
-    pub cases: Vec<Case>,
-}
-
-/// summary.json as far as [`RunHeader`] needs it (serde ignores the other fields).
-#[derive(Deserialize)]
-struct RawHeader {
-    schema_version: u32,
-    scenario: String,
-    master_seed: u64,
-    trials_requested: u64,
-    shard: String,
-    missions_done: usize,
-    missions_planned: usize,
-    partial: bool,
-    ablation: Ablation,
-    predictor: String,
-    cases: BTreeMap<String, serde::de::IgnoredAny>,
-}
-
-/// One row of trials.csv: the mission's result and its MCAP path (relative to the
-/// run folder, empty when the run wrote no MCAP).
-#[derive(Clone, Debug, PartialEq)]
-pub struct TrialRow {
-    /// The result the row was written from.
-    pub result: MissionResult,
-    /// `mcap` column: `mcap/trial-NNNNN-<case>.mcap`, or empty.
-    pub mcap: String,
-}
-
-/// A run folder read back: header, rows keyed like the run's own results.
-#[derive(Clone, Debug)]
-pub struct RunFolder {
-    /// The folder.
-    pub dir: PathBuf,
-    /// What was run.
-    pub header: RunHeader,
-    /// Rows of trials.csv by `(trial, case)`.
-    pub rows: BTreeMap<(u64, Case), TrialRow>,
-}
-
-impl RunFolder {
-    /// The results, keyed as [`summarize`] takes them.
-    #[must_use]
-    pub fn results(&self) -> BTreeMap<(u64, Case), MissionResult> {
-        self.rows
-            .iter()
-            .map(|(k, r)| (*k, r.result.clone()))
-            .collect()
-    }
-
-    /// True when the rows name MCAP logs (the run was not `--no-mcap`). A folder
-    /// without rows has none.
-    #[must_use]
-    pub fn has_mcap(&self) -> bool {
-        self.rows.values().any(|r| !r.mcap.is_empty())
-    }
-
-    /// The folder's summary rebuilt from its rows (equal to its summary.json: see
-    /// [`read_run_folder`]).
-    ///
-    /// # Errors
-    /// Only if the built-in stand-in scenario fails to parse (a bug).
-    pub fn summary(&self) -> Result<Summary> {
-        let (sc, opts) = stand_in(&self.header, self.has_mcap())?;
-        Ok(summarize(
-            &sc,
-            &opts,
-            &self.results(),
-            self.header.missions_planned,
-            &self.header.predictor,
-        ))
-    }
-}
-
-fn parse_case(s: &str) -> Option<Case> {
-    serde_json::from_value(serde_json::Value::String(s.to_string())).ok()
-}
-
-/// Parse `K/N` as summary.json writes it.
-fn parse_shard_field(s: &str) -> Option<(u64, u64)> {
-    let (k, n) = s.split_once('/')?;
-    let (k, n): (u64, u64) = (k.parse().ok()?, n.parse().ok()?);
-    (k >= 1 && k <= n).then_some((k, n))
-}
-
-/// Read the header fields of a `summary.json` text. `file` names it in errors.
-pub fn parse_header(text: &str, file: &str) -> Result<RunHeader> {
-    let raw: RawHeader = serde_json::from_str(text)
-        .with_context(|| format!("{file}: not a summary.json written by `aeps-cli run`"))?;
-    if raw.schema_version != SUMMARY_SCHEMA_VERSION {
-        bail!(
-            "{file}: schema_version {} is not the version this aeps-cli reads ({SUMMARY_SCHEMA_VERSION})",
-            raw.schema_version
-        );
-    }
-    let shard = parse_shard_field(&raw.shard)
-        .ok_or_else(|| anyhow!("{file}: shard {:?} is not K/N with 1 <= K <= N", raw.shard))?;
-    let mut cases = Vec::new();
-    for name in raw.cases.keys() {
-        cases.push(
-            parse_case(name).ok_or_else(|| {
-                anyhow!("{file}: unknown case {name:?} (expected normal or aeps)")
-            })?,
-        );
-    }
-    cases.sort();
-    Ok(RunHeader {
-        schema_version: raw.schema_version,
-        scenario: raw.scenario,
-        master_seed: raw.master_seed,
-        trials_requested: raw.trials_requested,
-        shard,
-        missions_done: raw.missions_done,
-        missions_planned: raw.missions_planned,
-        partial: raw.partial,
-        ablation: raw.ablation,
-        predictor: raw.predictor,
-        cases,
-    })
-}
-
-/// Split CSV text (RFC 4180: `,` between fields, `"` quoting with `""` inside,
-/// records ended by `\n` or `\r\n`, newlines allowed inside quotes) into records,
-/// each with the 1-based line it starts on.
-pub fn parse_csv(text: &str, file: &str) -> Result<Vec<(usize, Vec<String>)>> {
-    let mut records = Vec::new();
-    let mut record: Vec<String> = Vec::new();
-    let mut field = String::new();
-    let (mut line, mut start_line) = (1usize, 1usize);
-    let mut in_quotes = false;
-    let mut quoted = false;
-    let mut chars = text.chars().peekable();
-    while let Some(c) = chars.next() {
-        if in_quotes {
-            match c {
-                '"' if chars.peek() == Some(&'"') => {
-                    chars.next();
-                    field.push('"');
-                }
-                '"' => in_quotes = false,
-                '\n' => {
-                    line += 1;
-                    field.push(c);
-                }
-                _ => field.push(c),
-            }
-            continue;
-        }
-        match c {
-            '"' if field.is_empty() && !quoted => {
-                in_quotes = true;
-                quoted = true;
-            }
-            '"' => bail!("{file}:{line}: stray quote inside an unquoted field"),
-            ',' => {
-                record.push(std::mem::take(&mut field));
-                quoted = false;
-            }
-            '\r' if chars.peek() == Some(&'\n') => {}
-            '\n' => {
-                record.push(std::mem::take(&mut field));
-                quoted = false;
-                records.push((start_line, std::mem::take(&mut record)));
-                line += 1;
-                start_line = line;
-            }
-            _ if quoted => bail!("{file}:{line}: text after a closing quote"),
-            _ => field.push(c),
-        }
-    }
-    if in_quotes {
-        bail!("{file}:{start_line}: quoted field not closed before the end of the file");
-    }
-    if !field.is_empty() || !record.is_empty() || quoted {
-        record.push(field);
-        records.push((start_line, record));
-    }
-    Ok(records)
-}
-
-/// Parse trials.csv text back into rows. The header must be exactly
-/// [`CSV_COLUMNS`]; an empty float cell is NaN (the writer leaves NaN empty).
-pub fn parse_trials_csv(text: &str, file: &str) -> Result<Vec<TrialRow>> {
-    let records = parse_csv(text, file)?;
-    let Some((_, header)) = records.first() else {
-        bail!(
-            "{file}: empty file (expected the header line {})",
-            CSV_COLUMNS.join(",")
-        );
-    };
-    if header
-        .iter()
-        .map(String::as_str)
-        .ne(CSV_COLUMNS.iter().copied())
-    {
-        bail!(
-            "{file}: header is not the trials.csv layout of this aeps-cli\n  found:    {}\n  expected: {}",
-            header.join(","),
-            CSV_COLUMNS.join(",")
-        );
-    }
-    records
-        .iter()
-        .skip(1)
-        .map(|(line, rec)| parse_row(rec, &format!("{file}:{line}")))
-        .collect()
-}
-
-fn parse_row(rec: &[String], at: &str) -> Result<TrialRow> {
-    if rec.len() != CSV_COLUMNS.len() {
-        bail!("{at}: {} fields, expected {}", rec.len(), CSV_COLUMNS.len());
-    }
-    let cells: BTreeMap<&'static str, &str> = CSV_COLUMNS
-        .iter()
-        .copied()
-        .zip(rec.iter().map(String::as_str))
-        .collect();
-    let result = MissionResult::deserialize(RowDeserializer { cells: &cells })
-        .map_err(|e| anyhow!("{at}: {e}"))?;
-    Ok(TrialRow {
-        result,
-        mcap: cells.get("mcap").copied().unwrap_or_default().to_string(),
-    })
-}
-
-/// Deserializes a [`MissionResult`] (or any flat struct) from the cells of one
-/// trials.csv row, by field name. A field that is no column of trials.csv (a field
-/// newer than [`CSV_COLUMNS`]) reads as 0, NaN or empty: [`read_run_folder`]
-/// then proves the rows still give back both files, or refuses the folder.
-struct RowDeserializer<'a> {
-    cells: &'a BTreeMap<&'static str, &'a str>,
-}
-
-impl<'de> serde::Deserializer<'de> for RowDeserializer<'_> {
-    type Error = serde::de::value::Error;
-
-    fn deserialize_any<V: serde::de::Visitor<'de>>(self, _v: V) -> Result<V::Value, Self::Error> {
-        Err(serde::de::Error::custom(
-            "a trials.csv row reads only into a struct",
-        ))
-    }
-
-    fn deserialize_struct<V: serde::de::Visitor<'de>>(
-        self,
-        _name: &'static str,
-        fields: &'static [&'static str],
-        v: V,
-    ) -> Result<V::Value, Self::Error> {
-        let cells = fields
-            .iter()
-            .map(|f| {
-                (
-                    *f,
-                    Cell {
-                        column: f,
-                        text: self.cells.get(f).copied(),
-                    },
-                )
-            })
-            .collect::<Vec<_>>();
-        v.visit_map(serde::de::value::MapDeserializer::new(cells.into_iter()))
-    }
-
-    serde::forward_to_deserialize_any! {
-        bool i8 i16 i32 i64 i128 u8 u16 u32 u64 u128 f32 f64 char str string bytes byte_buf option unit
-        unit_struct newtype_struct seq tuple tuple_struct map enum identifier ignored_any
-    }
-}
-
-/// One cell: `text` is `None` when trials.csv has no such column.
-struct Cell<'a> {
-    column: &'static str,
-    text: Option<&'a str>,
-}
-
-impl Cell<'_> {
-    fn parse<T: std::str::FromStr>(
-        &self,
-        what: &str,
-    ) -> Result<Option<T>, serde::de::value::Error> {
-        match self.text {
-            None => Ok(None),
-            Some(s) => s.parse().map(Some).map_err(|_| {
-                serde::de::Error::custom(format!("column {}: {s:?} is not {what}", self.column))
-            }),
-        }
-    }
-}
-
-impl<'de> serde::de::IntoDeserializer<'de, serde::de::value::Error> for Cell<'_> {
-    type Deserializer = Self;
-    fn into_deserializer(self) -> Self {
-        self
-    }
-}
-
-macro_rules! whole_number {
-    ($($de:ident $visit:ident $t:ty),*) => {$(
-        fn $de<V: serde::de::Visitor<'de>>(self, v: V) -> Result<V::Value, Self::Error> {
-            v.$visit(self.parse::<$t>("a whole number")?.unwrap_or(0))
-        }
-    )*};
-}
-
-impl<'de> serde::Deserializer<'de> for Cell<'_> {
-    type Error = serde::de::value::Error;
-
-    fn deserialize_any<V: serde::de::Visitor<'de>>(self, v: V) -> Result<V::Value, Self::Error> {
-        v.visit_string(self.text.unwrap_or_default().to_string())
-    }
-
-    fn deserialize_f64<V: serde::de::Visitor<'de>>(self, v: V) -> Result<V::Value, Self::Error> {
-        // The writer leaves NaN (serde_json's null) empty.
-        match self.text {
-            None | Some("") => v.visit_f64(f64::NAN),
-            Some(_) => v.visit_f64(self.parse::<f64>("a number")?.unwrap_or(f64::NAN)),
-        }
-    }
-
-    fn deserialize_f32<V: serde::de::Visitor<'de>>(self, v: V) -> Result<V::Value, Self::Error> {
-        self.deserialize_f64(v)
-    }
-
-    fn deserialize_option<V: serde::de::Visitor<'de>>(self, v: V) -> Result<V::Value, Self::Error> {
-        match self.text {
-            None | Some("") => v.visit_none(),
-            Some(_) => v.visit_some(self),
-        }
-    }
-
-    fn deserialize_bool<V: serde::de::Visitor<'de>>(self, v: V) -> Result<V::Value, Self::Error> {
-        v.visit_bool(self.parse::<bool>("true or false")?.unwrap_or(false))
-    }
-
-    fn deserialize_enum<V: serde::de::Visitor<'de>>(
-        self,
-        _name: &'static str,
-        variants: &'static [&'static str],
-        v: V,
-    ) -> Result<V::Value, Self::Error> {
-        let s = self.text.unwrap_or_default();
-        if !variants.contains(&s) {
-            return Err(serde::de::Error::custom(format!(
-                "column {}: {s:?} is none of {}",
-                self.column,
-                variants.join(", ")
-            )));
-        }
-        v.visit_enum(
-            serde::de::IntoDeserializer::<serde::de::value::Error>::into_deserializer(
-                s.to_string(),
-            ),
-        )
-    }
-
-    whole_number!(deserialize_u8 visit_u8 u8, deserialize_u16 visit_u16 u16, deserialize_u32 visit_u32 u32, deserialize_u64 visit_u64 u64,
-        deserialize_i8 visit_i8 i8, deserialize_i16 visit_i16 i16, deserialize_i32 visit_i32 i32, deserialize_i64 visit_i64 i64);
-
-    serde::forward_to_deserialize_any! {
-        i128 u128 char str string bytes byte_buf unit unit_struct newtype_struct seq tuple tuple_struct map struct identifier ignored_any
-    }
-}
-
-/// A scenario and options that make [`summarize`] and [`trials_csv`] write what the
-/// run described by `h` wrote. Both read only the scenario's name and master seed, and
-/// the options' trials, cases, ablation, shard and MCAP flag.
-fn stand_in(h: &RunHeader, mcap: bool) -> Result<(Scenario, RunOptions)> {
-    let mut file = parse_scenario("name = \"merge\"\n", "<merge>")
-        .context("the built-in minimal scenario")?
-        .file()
-        .clone();
-    file.name = h.scenario.clone();
-    file.master_seed = h.master_seed;
-    let sc = aeps_sim::scenario::validate(file)
-        .map_err(|e| anyhow::anyhow!("the run header's scenario name: {e}"))?;
-    let opts = RunOptions {
-        scenario_path: PathBuf::new(),
-        trials: h.trials_requested,
-        seed: None,
-        threads: 1,
-        out: PathBuf::new(),
-        cases: h.cases.clone(),
-        ablation: h.ablation,
-        mcap,
-        shard: h.shard,
-        force: false,
-        progress: false,
-        model: None,
-    };
-    Ok((sc, opts))
-}
-
-fn summary_text(s: &Summary) -> Result<String> {
-    let mut json = serde_json::to_string_pretty(s)?;
-    json.push('\n');
-    Ok(json)
-}
-
-fn read_text(path: &Path, what: &str) -> Result<String> {
-    if !path.is_file() {
-        bail!("{} is missing: {what}", path.display());
-    }
-    std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))
-}
-
-/// Check that a trials.csv row belongs to a run of `trials` trials, shard `(k, n)`,
-/// flying `cases` under `master_seed`; `at` names the row in the error.
-pub(crate) fn check_row(
-    r: &MissionResult,
-    trials: u64,
-    (k, n): (u64, u64),
-    cases: &[Case],
-    master_seed: u64,
-    at: &str,
-) -> Result<()> {
-    if r.trial >= trials || r.trial % n != k - 1 {
-        bail!("{at} does not belong to shard {k}/{n} of {trials} trials");
-    }
-    if !cases.contains(&r.case) {
-        bail!("{at}: case {} was not flown in this run", r.case.name());
-    }
-    if r.seed != Seeds::new(master_seed).trial(r.trial).seed() {
-        bail!(
-            "{at}: seed {} is not the seed of this trial under master seed {master_seed}",
-            r.seed
-        );
-    }
-    Ok(())
-}
-
-/// Read a run folder (summary.json and trials.csv) and check it: every row belongs to
-/// the folder's shard, trial and seed agree with the master seed, no `(trial, case)`
-/// twice, as many rows as `missions_done`, and the rows written back give trials.csv
-/// and summary.json byte for byte.
-pub fn read_run_folder(dir: &Path) -> Result<RunFolder> {
-    if !dir.is_dir() {
-        bail!(
-            "run folder {} does not exist (or is not a folder)",
-            dir.display()
-        );
-    }
-    let what = "is this the output folder of `aeps-cli run`?";
-    let sum_path = dir.join("summary.json");
-    let csv_path = dir.join("trials.csv");
-    let sum_text = read_text(&sum_path, what)?;
-    let csv_text = read_text(&csv_path, what)?;
-    let header = parse_header(&sum_text, &sum_path.display().to_string())?;
-    let csv_name = csv_path.display().to_string();
-    let mut rows = BTreeMap::new();
-    for row in parse_trials_csv(&csv_text, &csv_name)? {
-        let r = &row.result;
-        let at = format!("{csv_name}: trial {} ({})", r.trial, r.case.name());
-        check_row(
-            r,
-            header.trials_requested,
-            header.shard,
-            &header.cases,
-            header.master_seed,
-            &at,
-        )?;
-        if !row.mcap.is_empty() && row.mcap != mcap_name(r.trial, r.case) {
-            bail!(
-                "{at}: mcap {:?}, expected {:?}",
-                row.mcap,
-                mcap_name(r.trial, r.case)
-            );
-        }
-        if rows.insert((r.trial, r.case), row).is_some() {
-            bail!("{at} appears twice");
-        }
-    }
-    if rows.len() != header.missions_done {
-        bail!(
-            "{}: missions_done is {} but {} holds {} rows (was the run killed between writing the two?)",
-            sum_path.display(),
-            header.missions_done,
-            csv_name,
-            rows.len()
-        );
-    }
-    let folder = RunFolder {
-        dir: dir.to_path_buf(),
-        header,
-        rows,
-    };
-    let with_mcap: BTreeSet<bool> = folder.rows.values().map(|r| !r.mcap.is_empty()).collect();
-    if with_mcap.len() > 1 {
-        bail!("{csv_name}: some rows name an MCAP log and some do not");
-    }
-    let (sc, opts) = stand_in(&folder.header, folder.has_mcap())?;
-    if trials_csv(&sc, &opts, &folder.results()) != csv_text {
-        bail!(
-            "{csv_name}: written back, the rows differ from the file (edited by hand, or from another aeps-cli version?)"
-        );
-    }
-    if summary_text(&folder.summary()?)? != sum_text {
-        bail!(
-            "{}: does not match the rows of {csv_name} (edited by hand, or from another aeps-cli version?)",
-            sum_path.display()
-        );
-    }
-    Ok(folder)
-}
 
 /// Options of [`merge`].
 #[derive(Clone, Debug)]
@@ -592,83 +58,60 @@ fn check_shards(folders: Vec<RunFolder>) -> Result<BTreeMap<u64, RunFolder>> {
         if h.partial {
             bail!(
                 "shard {d} ({}/{}) is partial: {} of {} missions finished; finish it (rerun that shard) before merging",
-                h.shard.0,
-                h.shard.1,
+                h.run.shard.0,
+                h.run.shard.1,
                 h.missions_done,
                 h.missions_planned
             );
         }
-        let differ = |what: &str, a: String, b: String| {
-            anyhow!("shards of different runs: {f0} has {what} {a}, {d} has {b}")
+        let (a, b) = (&h0.run, &h.run);
+        let names = |c: &[Case]| c.iter().map(|c| c.name()).collect::<Vec<_>>().join("+");
+        let mcap = |f: &RunFolder| {
+            if f.has_mcap() {
+                "on"
+            } else {
+                "off (--no-mcap)"
+            }
         };
-        if h.scenario != h0.scenario {
-            return Err(differ(
+        let fields = [
+            (
                 "scenario",
-                format!("{:?}", h0.scenario),
-                format!("{:?}", h.scenario),
-            ));
-        }
-        if h.master_seed != h0.master_seed {
-            return Err(differ(
+                format!("{:?}", a.scenario),
+                format!("{:?}", b.scenario),
+            ),
+            (
                 "master seed",
-                h0.master_seed.to_string(),
-                h.master_seed.to_string(),
-            ));
-        }
-        if h.shard.1 != h0.shard.1 {
-            return Err(differ(
+                a.master_seed.to_string(),
+                b.master_seed.to_string(),
+            ),
+            (
                 "shard count N",
-                h0.shard.1.to_string(),
-                h.shard.1.to_string(),
-            ));
-        }
-        if h.trials_requested != h0.trials_requested {
-            return Err(differ(
+                a.shard.1.to_string(),
+                b.shard.1.to_string(),
+            ),
+            (
                 "trials",
-                h0.trials_requested.to_string(),
-                h.trials_requested.to_string(),
-            ));
-        }
-        if h.cases != h0.cases {
-            let names = |c: &[Case]| c.iter().map(|c| c.name()).collect::<Vec<_>>().join("+");
-            return Err(differ("cases", names(&h0.cases), names(&h.cases)));
-        }
-        if h.ablation != h0.ablation {
-            return Err(differ(
-                "ablation",
-                h0.ablation.to_string(),
-                h.ablation.to_string(),
-            ));
-        }
-        if h.predictor != h0.predictor {
-            return Err(differ(
-                "predictor",
-                h0.predictor.clone(),
-                h.predictor.clone(),
-            ));
-        }
-        if f.has_mcap() != first.has_mcap() && !f.rows.is_empty() && !first.rows.is_empty() {
-            return Err(differ(
-                "MCAP logs",
-                if first.has_mcap() {
-                    "on"
-                } else {
-                    "off (--no-mcap)"
-                }
-                .into(),
-                if f.has_mcap() {
-                    "on"
-                } else {
-                    "off (--no-mcap)"
-                }
-                .into(),
-            ));
+                a.trials_requested.to_string(),
+                b.trials_requested.to_string(),
+            ),
+            ("cases", names(&a.cases), names(&b.cases)),
+            ("ablation", a.ablation.to_string(), b.ablation.to_string()),
+            ("predictor", a.predictor.clone(), b.predictor.clone()),
+        ];
+        let both_rows = !f.rows.is_empty() && !first.rows.is_empty();
+        let logs = ("MCAP logs", mcap(first).to_string(), mcap(f).to_string());
+        if let Some((what, x, y)) = fields
+            .into_iter()
+            .chain(both_rows.then_some(logs))
+            .find(|(_, x, y)| x != y)
+        {
+            bail!("shards of different runs: {f0} has {what} {x}, {d} has {y}");
         }
     }
-    let n = h0.shard.1;
+    let n = h0.run.shard.1;
     let mut by_k: BTreeMap<u64, RunFolder> = BTreeMap::new();
     for f in folders {
-        let k = f.header.shard.0;
+        let k = f.header.run.shard.0;
         if let Some(prev) = by_k.get(&k) {
             bail!(
                 "shard {k}/{n} given twice: {} and {}",
@@ -687,7 +130,7 @@ fn check_shards(folders: Vec<RunFolder>) -> Result<BTreeMap<u64, RunFolder>> {
             "missing shard{} {} of {} (have {})",
             if missing.len() > 1 { "s" } else { "" },
             missing.join(", "),
-            h0.scenario,
+            h0.run.scenario,
             by_k.keys()
                 .map(|k| format!("{k}/{n}"))
                 .collect::<Vec<_>>()
@@ -722,7 +165,7 @@ pub fn merge(opts: &MergeOptions) -> Result<MergeOutcome> {
     let Some(first) = by_k.values().next() else {
         bail!("no shard folders given")
     };
-    let mut header = first.header.clone();
+    let mut header = first.header.run.clone();
     let mcap = by_k.values().any(RunFolder::has_mcap);
 
     let mut rows: BTreeMap<(u64, Case), TrialRow> = BTreeMap::new();
@@ -770,37 +213,21 @@ pub fn merge(opts: &MergeOptions) -> Result<MergeOutcome> {
     }
 
     header.shard = (1, 1);
-    header.missions_done = rows.len();
-    header.missions_planned = planned;
-    header.partial = false;
-    let merged = RunFolder {
-        dir: opts.out.clone(),
-        header,
-        rows,
-    };
-    let (sc, run_opts) = stand_in(&merged.header, mcap)?;
-    let summary = merged.summary()?;
-    write_atomic(
-        &opts.out.join("summary.json"),
-        summary_text(&summary)?.as_bytes(),
-    )?;
-    write_atomic(
-        &opts.out.join("trials.csv"),
-        trials_csv(&sc, &run_opts, &merged.results()).as_bytes(),
-    )?;
+    let results = rows.iter().map(|(k, r)| (*k, r.result.clone())).collect();
+    let summary = run_folder::write_results(&opts.out, &header, mcap, &results, planned)?;
     let run_json = serde_json::json!({
         "version": env!("CARGO_PKG_VERSION"),
         "merged_from": by_k.values().map(|f| serde_json::json!({
-            "shard": format!("{}/{}", f.header.shard.0, f.header.shard.1),
+            "shard": format!("{}/{}", f.header.run.shard.0, f.header.run.shard.1),
             "folder": f.dir.display().to_string(),
-            "run": std::fs::read_to_string(f.dir.join("run.json")).ok().and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok()),
+            "run": std::fs::read_to_string(f.dir.join(run_folder::RUN_JSON)).ok().and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok()),
         })).collect::<Vec<_>>(),
-        "missions": merged.rows.len(),
+        "missions": rows.len(),
         "mcap_linked": mcap_linked,
         "mcap_copied": mcap_copied,
     });
     write_atomic(
-        &opts.out.join("run.json"),
+        &opts.out.join(run_folder::RUN_JSON),
         serde_json::to_string_pretty(&run_json)?.as_bytes(),
     )?;
     Ok(MergeOutcome {
@@ -823,132 +250,6 @@ fn prepare_out(out: &Path, force: bool, shards: &[PathBuf]) -> Result<()> {
                 );
             }
         }
-        let non_empty = std::fs::read_dir(out)
-            .with_context(|| format!("cannot read {}", out.display()))?
-            .next()
-            .is_some();
-        if non_empty && !force {
-            bail!(
-                "output folder {} is not empty: pass --force to overwrite it, or choose another",
-                out.display()
-            );
-        }
     }
-    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn csv_quotes_commas_and_newlines() {
-        let recs = parse_csv("a,b,c\n1,\"x, \"\"y\"\"\nz\",\n2,,last\r\n", "t.csv").unwrap();
-        assert_eq!(recs.len(), 3);
-        assert_eq!(
-            recs[1],
-            (
-                2,
-                vec!["1".to_string(), "x, \"y\"\nz".to_string(), String::new()]
-            )
-        );
-        assert_eq!(
-            recs[2],
-            (4, vec!["2".to_string(), String::new(), "last".to_string()])
-        );
-        assert!(parse_csv("a,\"open\n", "t.csv").is_err());
-        assert!(parse_csv("a,b\"c\n", "t.csv").is_err());
-    }
-
-    #[test]
-    fn shard_field() {
-        assert_eq!(parse_shard_field("2/4"), Some((2, 4)));
-        assert_eq!(parse_shard_field("0/4"), None);
-        assert_eq!(parse_shard_field("5/4"), None);
-    }
-
-    #[test]
-    fn bad_header_is_refused() {
-        let e = parse_trials_csv("trial,seed\n", "t.csv")
-            .unwrap_err()
-            .to_string();
-        assert!(e.contains("header"), "{e}");
-    }
-
-    /// A row with every awkward value the writer can produce reads back into a result
-    /// that is written back to the very same text.
-    #[test]
-    fn awkward_row_round_trips_through_trials_csv() {
-        let awkward = [
-            ("unmet_energy_j", "1.4221100030908914e-9"),
-            ("energy_capacitor_j", "-0.0"),
-            ("curvature_var", "1e+16"),
-            ("power_mean_w", "92.11156832561642"),
-            ("predictor_mae_w", ""),
-        ];
-        // Other numeric cells are whole numbers: an integer column keeps them, a float
-        // column is written back as `N.0`; the second round must then be exact.
-        let row: Vec<String> = CSV_COLUMNS
-            .iter()
-            .enumerate()
-            .map(|(i, c)| match *c {
-                "trial" => "3".into(),
-                "seed" => u64::MAX.to_string(),
-                "case" => "aeps".into(),
-                "outcome" => "collision".into(),
-                "detail" => "\"hit \"\"vehicle 2\"\", at 3 m\nsecond line\"".into(),
-                "mcap" => "mcap/trial-00003-aeps.mcap".into(),
-                "ablation" => "none".into(),
-                "scenario" => "low".into(),
-                c => awkward
-                    .iter()
-                    .find(|(k, _)| *k == c)
-                    .map_or_else(|| i.to_string(), |(_, v)| v.to_string()),
-            })
-            .collect();
-        let header = RunHeader {
-            schema_version: SUMMARY_SCHEMA_VERSION,
-            scenario: "low".into(),
-            master_seed: 1,
-            trials_requested: 4,
-            shard: (1, 1),
-            missions_done: 1,
-            missions_planned: 8,
-            partial: true,
-            ablation: Ablation::None,
-            predictor: "physics".into(),
-            cases: vec![Case::Normal, Case::Aeps],
-        };
-        let (sc, opts) = stand_in(&header, true).unwrap();
-        let round = |text: &str| {
-            let rows = parse_trials_csv(text, "t.csv").unwrap();
-            let results: BTreeMap<(u64, Case), MissionResult> = rows
-                .iter()
-                .map(|t| ((t.result.trial, t.result.case), t.result.clone()))
-                .collect();
-            (rows, trials_csv(&sc, &opts, &results))
-        };
-        let (rows, once) = round(&format!("{}\n{}\n", CSV_COLUMNS.join(","), row.join(",")));
-        let r = &rows[0].result;
-        assert_eq!(r.detail, "hit \"vehicle 2\", at 3 m\nsecond line");
-        assert_eq!((r.trial, r.seed, r.case), (3, u64::MAX, Case::Aeps));
-        assert!(
-            r.predictor_mae_w.is_nan()
-                && r.energy_capacitor_j == 0.0
-                && r.energy_capacitor_j.is_sign_negative()
-        );
-        assert_eq!(
-            r.unmet_energy_j.to_bits(),
-            1.4221100030908914e-9f64.to_bits()
-        );
-        for (_, v) in &awkward[..4] {
-            assert!(
-                once.contains(&format!(",{v},")),
-                "{v} written back as is: {once}"
-            );
-        }
-        assert!(once.contains(",\"hit \"\"vehicle 2\"\", at 3 m\nsecond line\","));
-        let (_, twice) = round(&once);
-        assert_eq!(twice, once);
-    }
+    run_folder::prepare(out, force, "")
 }

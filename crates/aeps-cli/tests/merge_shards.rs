@@ -2,47 +2,28 @@
 //! to the unsharded run (and its MCAP logs), and refuses partial, missing, duplicate
 //! and foreign shards, naming them.
 
-use aeps_cli::merge::{MergeOptions, merge, read_run_folder};
+use aeps_cli::merge::{MergeOptions, merge};
 use aeps_cli::run::{RunOptions, run};
-use aeps_sim::mission::Ablation;
+use aeps_cli::run_folder::read_run_folder;
 use aeps_sim::plan::Case;
-use aeps_sim::scenario::{Scenario, parse_scenario};
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
-/// scenarios/low.toml with a 60 m route, so a mission takes a fraction of a second.
-fn short_scenario() -> Scenario {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/low.toml");
-    let src = std::fs::read_to_string(&path).unwrap();
-    let short = src.replacen("length_m = 400.0", "length_m = 60.0", 1);
-    assert_ne!(
-        src, short,
-        "low.toml no longer sets route length_m = 400.0; update this test"
-    );
-    parse_scenario(&short, "low-short.toml").unwrap()
-}
+mod common;
+use common::low_short as short_scenario;
 
 fn scratch(name: &str) -> PathBuf {
-    let d = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
-        .join(format!("aeps-merge-test-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
+    common::scratch("merge-test", name)
 }
 
 fn opts(out: &Path, trials: u64, shard: (u64, u64), mcap: bool) -> RunOptions {
     RunOptions {
-        scenario_path: PathBuf::from("low-short.toml"),
         trials,
-        seed: None,
         threads: 2,
-        out: out.to_path_buf(),
-        cases: vec![Case::Normal, Case::Aeps],
-        ablation: Ablation::None,
         mcap,
         shard,
         force: true,
-        progress: false,
-        model: None,
+        ..RunOptions::new(&short_scenario(), "low-short.toml", out)
     }
 }
 
@@ -197,7 +178,7 @@ fn refuses_partial_missing_duplicate_and_foreign_shards() {
     let mut folder = read_run_folder(s2).unwrap();
     folder.rows.pop_last();
     folder.header.missions_done = folder.rows.len();
-    let mut json = serde_json::to_string_pretty(&folder.summary().unwrap()).unwrap();
+    let mut json = serde_json::to_string_pretty(&folder.summary()).unwrap();
     json.push('\n');
     assert!(json.contains("\"partial\": true"));
     std::fs::write(partial.join("summary.json"), json).unwrap();
@@ -212,15 +193,16 @@ fn refuses_partial_missing_duplicate_and_foreign_shards() {
 
     // Another master seed.
     let other = scratch("other-seed");
-    let mut f2 = short_scenario().file().clone();
-    f2.master_seed += 1;
-    let sc2 = aeps_sim::scenario::validate(f2).unwrap();
-    run(&sc2, &opts(&other, 4, (2, 2), false)).unwrap();
+    let sc = short_scenario();
+    let seed = RunOptions {
+        master_seed: sc.master_seed + 1,
+        ..opts(&other, 4, (2, 2), false)
+    };
+    run(&sc, &seed).unwrap();
     let e = merge_err(&out, &[s1, &other]);
     assert!(e.contains("master seed"), "{e}");
 
     // Another N.
-    let sc = short_scenario();
     let third = scratch("n3");
     run(&sc, &opts(&third, 4, (3, 3), false)).unwrap();
     let e = merge_err(&out, &[s1, s2, &third]);
