@@ -7,7 +7,7 @@
 )]
 
 use crate::sweep::Emit;
-use aeps_sim::mission::Ablation;
+use aeps_sim::mission::{Ablation, Case};
 use clap::builder::{PossibleValuesParser, TypedValueParser};
 use clap::{Parser, Subcommand, ValueEnum};
 use std::path::PathBuf;
@@ -25,17 +25,6 @@ pub struct Cli {
     pub command: Command,
 }
 
-/// Which cases `run` flies.
-#[derive(Clone, Copy, Debug, ValueEnum)]
-pub enum CaseArg {
-    /// Normal and AEPS, paired.
-    Both,
-    /// The normal case only.
-    Normal,
-    /// The AEPS case only.
-    Aeps,
-}
-
 /// The predictor of the AEPS case.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum PredictorArg {
@@ -47,21 +36,33 @@ pub enum PredictorArg {
     Physics,
 }
 
+/// `--case`: the names of [`Case::ALL`], parsed by [`Case`]'s `FromStr`.
+fn case_parser() -> impl TypedValueParser<Value = Case> {
+    PossibleValuesParser::new(Case::ALL.map(Case::name)).try_map(|s| s.parse::<Case>())
+}
+
 /// `--ablation`: the names of [`Ablation::ALL`], parsed by [`Ablation`]'s `FromStr`.
 fn ablation_parser() -> impl TypedValueParser<Value = Ablation> {
     PossibleValuesParser::new(Ablation::ALL.map(Ablation::name)).try_map(|s| s.parse::<Ablation>())
 }
 
-/// The predictor, ablation and logging options that `run` and `sweep` share.
+/// The cases, predictor, ablation and logging options that `run` and `sweep` share.
 #[derive(clap::Args, Debug)]
 pub struct FlightArgs {
+    /// Cases to fly on the same worlds, comma-separated: rungs of the ladder
+    /// (passive, normal, normal-geometry, greedy, aeps, oracle) and AEPS variants
+    /// (aeps:no-precharge, aeps:no-reserve, aeps:physics).
+    #[arg(long = "case", value_delimiter = ',', default_value = "normal,aeps", value_parser = case_parser())]
+    pub cases: Vec<Case>,
     /// Predictor of the AEPS case.
     #[arg(long, value_enum, default_value_t = PredictorArg::Bnn)]
     pub predictor: PredictorArg,
     /// Model file for --predictor bnn|gnn (default: the shipped models/bnn.json or models/gnn.json).
     #[arg(long)]
     pub model: Option<PathBuf>,
-    /// AEPS ablation.
+    /// AEPS ablation: an alias that replaces the case `aeps` with its variant
+    /// (no-precharge: aeps:no-precharge, oracle: oracle, physics-predictor: aeps:physics,
+    /// no-reserve: aeps:no-reserve).
     #[arg(long, default_value = "none", value_parser = ablation_parser())]
     pub ablation: Ablation,
     /// Do not write MCAP logs.
@@ -71,7 +72,7 @@ pub struct FlightArgs {
 
 /// `aeps-cli run`.
 #[derive(clap::Args, Debug)]
-#[command(group(clap::ArgGroup::new("fresh").multiple(true).args(["trials", "seed", "out", "case", "predictor", "model", "ablation", "no_mcap", "shard", "force"]).conflicts_with("resume")))]
+#[command(group(clap::ArgGroup::new("fresh").multiple(true).args(["trials", "seed", "out", "cases", "predictor", "model", "ablation", "no_mcap", "shard", "force"]).conflicts_with("resume")))]
 pub struct RunArgs {
     /// Scenario file (TOML).
     #[arg(required_unless_present = "resume", conflicts_with = "resume")]
@@ -93,9 +94,6 @@ pub struct RunArgs {
     /// Output folder (default runs/<scenario name>).
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Which cases to fly.
-    #[arg(long, value_enum, default_value_t = CaseArg::Both)]
-    pub case: CaseArg,
     /// Predictor, model, ablation, MCAP logs.
     #[command(flatten)]
     pub flight: FlightArgs,
@@ -114,7 +112,7 @@ pub struct RunArgs {
 
 /// `aeps-cli sweep`.
 #[derive(clap::Args, Debug)]
-#[command(group(clap::ArgGroup::new("grid").multiple(true).args(["scenario", "set", "trials", "out", "predictor", "model", "ablation", "no_mcap", "shards", "emit", "force"]).conflicts_with("collect")))]
+#[command(group(clap::ArgGroup::new("grid").multiple(true).args(["scenario", "set", "trials", "out", "cases", "predictor", "model", "ablation", "no_mcap", "shards", "emit", "force"]).conflicts_with("collect")))]
 pub struct SweepArgs {
     /// Base scenario file (TOML).
     #[arg(required_unless_present = "collect")]

@@ -13,7 +13,7 @@
 //! rows, read back, write the same bytes again.
 
 use crate::csv;
-use aeps_sim::mission::{Ablation, MissionResult, Outcome};
+use aeps_sim::mission::{MissionResult, Outcome};
 use aeps_sim::plan::Case;
 use anyhow::{Result, bail};
 use serde::de::DeserializeOwned;
@@ -25,8 +25,6 @@ use std::sync::LazyLock;
 pub struct RowContext<'a> {
     /// Scenario name.
     pub scenario: &'a str,
-    /// AEPS ablation.
-    pub ablation: Ablation,
     /// True when the run writes an MCAP log per mission.
     pub mcap: bool,
 }
@@ -224,6 +222,8 @@ macro_rules! trials_columns {
             let mut cells = COLUMNS.iter().zip(cells);
             Ok(MissionResult {
                 $($field: read_cell(cells.next())?,)*
+                // Decisions are not in trials.csv: they are in decisions.csv.
+                decisions: Vec::new(),
             })
         }
     };
@@ -232,7 +232,7 @@ macro_rules! trials_columns {
 trials_columns! {
     trial, "-", "Trial index, from 0; trial i of both cases flies the same world (paired trials)";
     seed, "-", "Trial seed, derived from the master seed and the trial index: every random draw of the trial is keyed by it";
-    case, "-", "`normal` (power-unaware planner, rule-based EMS) or `aeps` (predictor, predictive EMS, power-aware avoidance)";
+    case, "-", "The case flown: a rung of the ladder (`passive`, `normal`, `normal-geometry`, `greedy`, `aeps`, `oracle`) or an AEPS variant (`aeps:no-precharge`, `aeps:no-reserve`, `aeps:physics`); README, \"Cases\"";
     outcome, "-", "How the mission ended: `success` (route completed), `collision`, `timeout`, `energy_depleted` or `numerical_fault`";
     duration_s, "s", "Mission duration, in simulation time";
     route_length_m, "m", "Length of the patrol route";
@@ -243,7 +243,7 @@ trials_columns! {
     safety_falling_m, "m", "Smallest distance to a falling object";
     safety_uav_m, "m", "Smallest distance to another UAV";
     safety_dynamic_m, "m", "Smallest distance to any dynamic obstacle (vehicle, falling object, other UAV)";
-    curvature_mean_per_m, "1/m", "Mean Menger curvature of the flown path, resampled every 0.5 m of arc length";
+    curvature_mean_per_m, "1/m", "Mean Menger curvature of the flown path, resampled every 0.5 m of arc length, samples slower than 1.5 m/s skipped (`metrics.complexity`)";
     curvature_var, "1/m^2", "Variance of that curvature: the paper's trajectory complexity C";
     curvature_max_per_m, "1/m", "Largest curvature of the flown path";
     power_mean_w, "W", "Mean electrical power drawn at the bus";
@@ -259,7 +259,7 @@ trials_columns! {
     cap_soc_end, "0..1", "Capacitor state of charge at the end";
     encounters, "count", "Dynamic obstacles that came within lidar range";
     avoidances, "count", "Avoidance plans started";
-    fallbacks, "count", "AEPS avoidances that fell back to the normal mode";
+    fallbacks, "count", "Avoidances of a mode-table case (normal-geometry, greedy, aeps and variants, oracle) that found no candidate passing its tests and flew the fixed normal mode";
     replans, "count", "Replans";
     mode_clearance_mean_m, "m", "Mean clearance of the avoidance modes chosen (empty when none)";
     mode_speed_mean_mps, "m/s", "Mean speed of the avoidance modes chosen (empty when none)";
@@ -271,12 +271,15 @@ trials_columns! {
     safe_stops, "count", "Replans that fell back to the safe stop (brake and climb)";
     infeasible_plans, "count", "Plans whose knot accelerations exceed their mode's limit; zero by construction, counted to prove it";
     predictor_mae_w, "W", "Mean absolute error of the plan's predicted power against the power flown (empty without a prediction)";
+    predictor_errors, "count", "Predictions that failed (a candidate whose prediction fails is rejected by the gate; a plan whose prediction fails carries none)";
+    smoother_problem_errors, "count", "Avoidance QPs that could not be built from the plan (the geometric plan was flown; also counted in smoother_failed)";
+    threat_replans, "count", "Threat replans, each a row of decisions.csv";
+    energy_gate_bound, "count", "Threat replans at which the energy test rejected a candidate that passed margin, curvature and peak";
+    precharge_changed_choice, "count", "Threat replans at which the gate with the no-pre-charge projection, at the same state, would have chosen another mode";
     detail, "-", "What happened, for collisions and faults (empty otherwise)";
     ---
-    mcap, "-", "The mission's MCAP log, relative to the run folder (`mcap/trial-NNNNN-<case>.mcap`); empty when the run was `--no-mcap`",
+    mcap, "-", "The mission's MCAP log, relative to the run folder (`mcap/trial-NNNNN-<case>.mcap`, `:` of a variant's name as `-`); empty when the run was `--no-mcap`",
         |r, ctx| if ctx.mcap { mcap_name(r.trial, r.case) } else { String::new() };
-    ablation, "-", "The run's AEPS ablation (`none`, `no-precharge`, `oracle`, `physics-predictor`, `no-reserve`)",
-        |_, ctx| ctx.ablation.name().to_string();
     scenario, "-", "The scenario's name",
         |_, ctx| csv::field(ctx.scenario);
 }
@@ -294,10 +297,10 @@ pub fn header_line() -> String {
 }
 
 /// The name of a mission: its MCAP file name without folder and extension,
-/// `trial-00000-aeps`.
+/// `trial-00000-aeps` (`trial-00000-aeps-no-precharge` for `aeps:no-precharge`).
 #[must_use]
 pub fn mission_id(trial: u64, case: Case) -> String {
-    format!("trial-{trial:05}-{}", case.name())
+    format!("trial-{trial:05}-{}", case.file_stem())
 }
 
 /// MCAP file name of a mission, relative to the run folder (the `mcap` column).
@@ -411,40 +414,111 @@ impl Metric {
     }
 }
 
-/// Metrics that are no column of trials.csv.
-static DERIVED_METRICS: [Metric; 1] = [Metric {
-    name: "duration_success_s",
-    unit: "s",
-    meaning: "duration_s of the missions that succeeded (not measured for the others, so that a crash does not shorten the mean)",
-    value: MetricValue::Derived(|r| {
-        if r.outcome == Outcome::Success {
-            r.duration_s
-        } else {
-            f64::NAN
-        }
-    }),
-}];
+/// The value of a per-class clearance column for a mission that succeeded; NaN for
+/// the others, and when the class was never near (the column is -1 then).
+fn success_clearance(r: &MissionResult, m: f64) -> f64 {
+    if r.outcome == Outcome::Success && m >= 0.0 {
+        m
+    } else {
+        f64::NAN
+    }
+}
 
-/// The metrics summary.json aggregates per case, in summary order. The order is part
-/// of the results: metric i's paired bootstrap is seeded with `Seeds::bootstrap(i)`.
-pub const SUMMARY_METRICS: [&str; 17] = [
+/// The least of two clearances that were measured (-1: never near).
+fn least_measured(a: f64, b: f64) -> f64 {
+    match (a >= 0.0, b >= 0.0) {
+        (true, true) => a.min(b),
+        (true, false) => a,
+        (false, true) => b,
+        (false, false) => -1.0,
+    }
+}
+
+/// Metrics that are no column of trials.csv.
+static DERIVED_METRICS: [Metric; 7] = [
+    Metric {
+        name: "duration_success_s",
+        unit: "s",
+        meaning: "duration_s of the missions that succeeded (not measured for the others, so that a crash does not shorten the mean); the paper's mission duration",
+        value: MetricValue::Derived(|r| {
+            if r.outcome == Outcome::Success {
+                r.duration_s
+            } else {
+                f64::NAN
+            }
+        }),
+    },
+    Metric {
+        name: "success",
+        unit: "0/1",
+        meaning: "1 when the mission completed its route without collision",
+        value: MetricValue::Derived(|r| f64::from(u8::from(r.outcome == Outcome::Success))),
+    },
+    Metric {
+        name: "collided",
+        unit: "0/1",
+        meaning: "1 when the mission ended in a collision (collisions are their own row, not zeros folded into safety)",
+        value: MetricValue::Derived(|r| f64::from(u8::from(r.outcome == Outcome::Collision))),
+    },
+    Metric {
+        name: "safety_success_m",
+        unit: "m",
+        meaning: "Safety S of the missions that succeeded: the smallest hull distance to any collider; the paper's safety",
+        value: MetricValue::Derived(|r| success_clearance(r, r.safety_min_m)),
+    },
+    Metric {
+        name: "safety_moving_success_m",
+        unit: "m",
+        meaning: "Smallest distance to a moving obstacle (vehicle or other UAV) of the missions that succeeded and met one (the paper's Fig. 6, avoiding moving objects)",
+        value: MetricValue::Derived(|r| {
+            success_clearance(r, least_measured(r.safety_vehicle_m, r.safety_uav_m))
+        }),
+    },
+    Metric {
+        name: "safety_static_success_m",
+        unit: "m",
+        meaning: "Smallest distance to a building of the missions that succeeded (Fig. 6, static objects)",
+        value: MetricValue::Derived(|r| success_clearance(r, r.safety_static_m)),
+    },
+    Metric {
+        name: "safety_falling_success_m",
+        unit: "m",
+        meaning: "Smallest distance to a falling object of the missions that succeeded and met one (Fig. 6, falling objects)",
+        value: MetricValue::Derived(|r| success_clearance(r, r.safety_falling_m)),
+    },
+];
+
+/// The metrics summary.json aggregates per case, in summary order. Each bootstrap
+/// is seeded from the master seed and the names it compares, so adding a case or a
+/// metric changes no other interval.
+pub const SUMMARY_METRICS: [&str; 27] = [
+    "success",
+    "collided",
+    "safety_success_m",
+    "safety_moving_success_m",
+    "safety_static_success_m",
+    "safety_falling_success_m",
     "safety_min_m",
-    "safety_dynamic_m",
-    "curvature_mean_per_m",
     "curvature_var",
+    "curvature_mean_per_m",
     "curvature_max_per_m",
     "power_mean_w",
     "power_peak_w",
     "agility",
-    "duration_s",
     "duration_success_s",
+    "duration_s",
     "time_above_p_max_s",
     "unmet_energy_j",
     "cap_soc_at_manoeuvre",
+    "energy_battery_j",
+    "energy_capacitor_j",
+    "hydrogen_g",
     "encounters",
     "avoidances",
     "mode_clearance_mean_m",
     "mode_speed_mean_mps",
+    "threat_replans",
+    "energy_gate_bound",
 ];
 
 /// The metric named `name`: a numeric column of trials.csv or a derived metric.
@@ -502,9 +576,12 @@ pub fn markdown() -> String {
     o.push_str(
         "\n## summary.json metrics\n\n\
          `summary.json` aggregates these per case (`cases.<case>.metrics.<metric>`: values\n\
-         used, mean, median, standard deviation, 95 % Student-t interval of the mean) and\n\
-         compares AEPS with normal over paired trials (`relative_change.<metric>`:\n\
-         mean(AEPS) / mean(normal) - 1 with a seeded paired bootstrap interval).\n\n\
+         used, mean, median, standard deviation, 95 % percentile-bootstrap interval of the\n\
+         mean, which stays within the values' range) and compares cases over paired\n\
+         trials (`comparisons[]`: each case against normal and against the rung below,\n\
+         `relative_change.<metric>` = mean(case) / mean(other) - 1 and the success and\n\
+         collision differences, with seeded paired bootstrap intervals;\n\
+         `relative_change` at the top level is AEPS against normal).\n\n\
          | metric | unit | meaning |\n|---|---|---|\n",
     );
     for m in summary_metrics() {
@@ -563,7 +640,7 @@ mod tests {
         row[2] = "fast".into();
         let text = format!("{}\n{}\n", header_line(), row.join(","));
         let e = parse_trials_csv(&text, "t.csv").unwrap_err().to_string();
-        assert!(e.contains("column case: unknown variant `fast`"), "{e}");
+        assert!(e.contains("column case: unknown case \"fast\""), "{e}");
     }
 
     /// A row with every awkward value the writer can produce reads back into a result
@@ -599,7 +676,6 @@ mod tests {
             .collect();
         let ctx = RowContext {
             scenario: "low",
-            ablation: Ablation::None,
             mcap: true,
         };
         let round = |text: &str| {
@@ -613,7 +689,7 @@ mod tests {
         let (rows, once) = round(&format!("{}\n{}\n", header_line(), row.join(",")));
         let r = &rows[0].result;
         assert_eq!(r.detail, "hit \"vehicle 2\", at 3 m\nsecond line");
-        assert_eq!((r.trial, r.seed, r.case), (3, u64::MAX, Case::Aeps));
+        assert_eq!((r.trial, r.seed, r.case), (3, u64::MAX, Case::AEPS));
         assert_eq!(rows[0].mcap, "mcap/trial-00003-aeps.mcap");
         assert!(
             r.predictor_mae_w.is_nan()
@@ -637,7 +713,7 @@ mod tests {
 
     #[test]
     fn mission_names() {
-        assert_eq!(mission_id(12, Case::Aeps), "trial-00012-aeps");
+        assert_eq!(mission_id(12, Case::AEPS), "trial-00012-aeps");
         assert_eq!(mcap_name(3, Case::Normal), "mcap/trial-00003-normal.mcap");
     }
 }

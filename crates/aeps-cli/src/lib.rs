@@ -14,12 +14,14 @@
 //! - [`stats`], [`summary`]: aggregates per case and AEPS vs normal; summary.json and
 //!   the printed table.
 //! - [`run_folder`]: the folder a run writes (atomic writes, `--force`, reading back).
+//! - [`decisions`]: every avoidance decision on record (decisions.csv, candidates.csv).
 //! - [`merge`], [`sweep`], [`report`]: commands over run folders: shards joined, a
 //!   parameter grid, plots and report.html.
 //! - [`train`], [`schema`]: the predictors' training and the scenario's JSON Schema.
 pub mod args;
 pub mod columns;
 pub mod csv;
+pub mod decisions;
 pub mod mcap_log;
 pub mod merge;
 pub mod options;

@@ -95,7 +95,6 @@ fn check_shards(folders: Vec<RunFolder>) -> Result<BTreeMap<u64, RunFolder>> {
                 b.trials_requested.to_string(),
             ),
             ("cases", names(&a.cases), names(&b.cases)),
-            ("ablation", a.ablation.to_string(), b.ablation.to_string()),
             ("predictor", a.predictor.clone(), b.predictor.clone()),
         ];
         let both_rows = !f.rows.is_empty() && !first.rows.is_empty();
@@ -184,7 +183,22 @@ pub fn merge(opts: &MergeOptions) -> Result<MergeOutcome> {
         );
     }
     let mut sources = Vec::new();
+    let mut records = Vec::new();
     for f in by_k.values() {
+        for r in f.rows.values() {
+            let (d, c) = crate::decisions::mission_paths(r.result.trial, r.result.case);
+            for rel in [d, c] {
+                let src = f.dir.join(&rel);
+                if !src.is_file() {
+                    bail!(
+                        "shard {}: {} (the decision records of a mission in its trials.csv) is missing",
+                        f.dir.display(),
+                        src.display()
+                    );
+                }
+                records.push((src, rel));
+            }
+        }
         for r in f.rows.values().filter(|r| !r.mcap.is_empty()) {
             let src = f.dir.join(&r.mcap);
             if !src.is_file() {
@@ -212,9 +226,17 @@ pub fn merge(opts: &MergeOptions) -> Result<MergeOutcome> {
         }
     }
 
+    for dir in [run_folder::DECISIONS_DIR, run_folder::CANDIDATES_DIR] {
+        std::fs::create_dir_all(opts.out.join(dir))
+            .with_context(|| format!("cannot create {}/{dir}", opts.out.display()))?;
+    }
+    for (src, rel) in &records {
+        link_or_copy(src, &opts.out.join(rel))?;
+    }
     header.shard = (1, 1);
     let results = rows.iter().map(|(k, r)| (*k, r.result.clone())).collect();
     let summary = run_folder::write_results(&opts.out, &header, mcap, &results, planned)?;
+    crate::decisions::concatenate(&opts.out, &header.missions())?;
     let run_json = serde_json::json!({
         "version": env!("CARGO_PKG_VERSION"),
         "merged_from": by_k.values().map(|f| serde_json::json!({

@@ -4,7 +4,7 @@
 //! checked. What comes out ([`RunPlan`], [`SweepPlan`]) can be run without further
 //! checks of the command line.
 
-use crate::args::{CaseArg, FlightArgs, PredictorArg, RunArgs, SweepArgs};
+use crate::args::{FlightArgs, PredictorArg, RunArgs, SweepArgs};
 use crate::run::RunOptions;
 use crate::summary::parse_shard;
 use crate::sweep::{Emit, SetArg, SweepOptions};
@@ -78,12 +78,16 @@ pub fn model_file(flight: &FlightArgs, command: &str) -> Result<Option<PathBuf>>
     Ok(model)
 }
 
-fn cases(case: CaseArg) -> Vec<Case> {
-    match case {
-        CaseArg::Both => vec![Case::Normal, Case::Aeps],
-        CaseArg::Normal => vec![Case::Normal],
-        CaseArg::Aeps => vec![Case::Aeps],
+/// The cases of `--case` with `--ablation`'s variant in place of `aeps`, each once,
+/// in [`Case`] order.
+pub fn cases(flight: &FlightArgs) -> Result<Vec<Case>> {
+    let mut cases = flight.ablation.apply(&flight.cases);
+    cases.sort();
+    cases.dedup();
+    if cases.is_empty() {
+        bail!("--case names no case");
     }
+    Ok(cases)
 }
 
 /// What `aeps-cli run` is asked to do.
@@ -127,8 +131,7 @@ pub fn run_plan(args: RunArgs) -> Result<RunPlan> {
         out: args
             .out
             .unwrap_or_else(|| PathBuf::from("runs").join(&scenario.name)),
-        cases: cases(args.case),
-        ablation: args.flight.ablation,
+        cases: cases(&args.flight)?,
         mcap: !args.flight.no_mcap,
         shard,
         force: args.force,
@@ -183,7 +186,7 @@ pub fn sweep_plan(args: SweepArgs) -> Result<SweepPlan> {
             trials: args.trials,
             out: args.out,
             threads,
-            ablation: args.flight.ablation,
+            cases: cases(&args.flight)?,
             mcap: !args.flight.no_mcap,
             model,
             force: args.force,
@@ -247,7 +250,13 @@ mod tests {
             load_scenario(&low).unwrap().master_seed
         );
         assert_eq!(options.shard, (2, 3));
-        assert_eq!(options.ablation, aeps_sim::mission::Ablation::NoReserve);
+        assert_eq!(
+            options.cases,
+            [
+                aeps_sim::mission::Case::Normal,
+                aeps_sim::mission::Case::Aeps(aeps_sim::mission::Variant::NoReserve)
+            ]
+        );
         assert_eq!(options.model, None);
         assert_eq!(options.out, PathBuf::from("runs/low"));
     }

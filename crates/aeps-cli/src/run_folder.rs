@@ -19,7 +19,7 @@ use crate::columns::{self, TrialRow, mcap_name, parse_trials_csv};
 use crate::summary::{
     RunHeader, SUMMARY_SCHEMA_VERSION, Summary, parse_shard, summarize, summary_json,
 };
-use aeps_sim::mission::{Ablation, MissionResult};
+use aeps_sim::mission::MissionResult;
 use aeps_sim::plan::Case;
 use aeps_sim::scenario::ScenarioFile;
 use aeps_sim::seeds::Seeds;
@@ -68,6 +68,14 @@ pub fn is_empty_or_missing(dir: &Path) -> Result<bool> {
 pub const REPORT_DIR: &str = "report";
 /// The MCAP logs' folder in a run folder.
 pub const MCAP_DIR: &str = "mcap";
+/// The per-mission decision files' folder ([`crate::decisions`]).
+pub const DECISIONS_DIR: &str = "decisions";
+/// The per-mission candidate files' folder.
+pub const CANDIDATES_DIR: &str = "candidates";
+/// The concatenated decisions of a finished run.
+pub const DECISIONS_CSV: &str = "decisions.csv";
+/// The concatenated candidates of a finished run.
+pub const CANDIDATES_CSV: &str = "candidates.csv";
 
 /// The final name of a temporary file: [`write_atomic`] writes `NAME` as
 /// `.NAME.tmp`, the MCAP logger as `.NAME.partial`.
@@ -82,7 +90,21 @@ fn unhidden(name: &str) -> Option<&str> {
 /// temporary).
 fn is_run_file(name: &str) -> bool {
     let name = unhidden(name).unwrap_or(name);
-    [SUMMARY_JSON, TRIALS_CSV, RUN_JSON].contains(&name)
+    [
+        SUMMARY_JSON,
+        TRIALS_CSV,
+        RUN_JSON,
+        DECISIONS_CSV,
+        CANDIDATES_CSV,
+    ]
+    .contains(&name)
+}
+
+/// True for a per-mission record file `run` writes into `decisions/` or
+/// `candidates/` (or its temporary).
+fn is_mission_record(name: &str) -> bool {
+    let name = unhidden(name).unwrap_or(name);
+    name.starts_with("trial-") && name.ends_with(".csv")
 }
 
 /// True for an MCAP log `run` writes into `mcap/` (or its temporary).
@@ -164,6 +186,8 @@ pub fn prepare(out: &Path, force: bool, again: &str) -> Result<()> {
         }
         remove_files(out, is_run_file)?;
         remove_files(&out.join(MCAP_DIR), is_mission_log)?;
+        remove_files(&out.join(DECISIONS_DIR), is_mission_record)?;
+        remove_files(&out.join(CANDIDATES_DIR), is_mission_record)?;
         remove_files(&out.join(REPORT_DIR), is_report_file)?;
     }
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))
@@ -180,18 +204,34 @@ pub fn write_results(
     results: &BTreeMap<(u64, Case), MissionResult>,
     planned: usize,
 ) -> Result<Summary> {
-    let csv = columns::trials_csv(&header.row_context(mcap), results);
-    write_atomic(&dir.join(TRIALS_CSV), csv.as_bytes())?;
+    write_trials(dir, header, mcap, results)?;
     let s = summarize(header, results, planned);
     write_atomic(&dir.join(SUMMARY_JSON), summary_json(&s)?.as_bytes())?;
     Ok(s)
+}
+
+/// Write trials.csv of `results` into `dir` (the rows only; summary.json, whose
+/// bootstraps cost more, is written by [`write_results`]).
+pub fn write_trials(
+    dir: &Path,
+    header: &RunHeader,
+    mcap: bool,
+    results: &BTreeMap<(u64, Case), MissionResult>,
+) -> Result<()> {
+    let csv = columns::trials_csv(&header.row_context(mcap), results);
+    write_atomic(&dir.join(TRIALS_CSV), csv.as_bytes())
 }
 
 /// Remove the temporary files a killed run leaves behind (outputs being written, MCAP
 /// logs of missions in flight); returns them.
 pub fn remove_temporaries(dir: &Path) -> Result<Vec<PathBuf>> {
     let mut removed = Vec::new();
-    for folder in [dir.to_path_buf(), dir.join(MCAP_DIR)] {
+    for folder in [
+        dir.to_path_buf(),
+        dir.join(MCAP_DIR),
+        dir.join(DECISIONS_DIR),
+        dir.join(CANDIDATES_DIR),
+    ] {
         let Ok(entries) = std::fs::read_dir(&folder) else {
             continue;
         };
@@ -208,7 +248,7 @@ pub fn remove_temporaries(dir: &Path) -> Result<Vec<PathBuf>> {
 }
 
 /// Version of the `config` object in run.json that `run --resume` reads.
-pub const RUN_CONFIG_VERSION: u32 = 1;
+pub const RUN_CONFIG_VERSION: u32 = 2;
 
 /// Everything that decides a run's results, written into run.json before the first
 /// mission starts, so that `aeps-cli run --resume DIR` can finish the run exactly as
@@ -227,10 +267,8 @@ pub struct RunConfig {
     pub trials: u64,
     /// The master seed, when `--seed` gave one other than the scenario's.
     pub seed: Option<u64>,
-    /// Cases flown.
+    /// Cases flown (an `--ablation` already in place of `aeps`).
     pub cases: Vec<Case>,
-    /// AEPS ablation.
-    pub ablation: Ablation,
     /// MCAP logs written.
     pub mcap: bool,
     /// Shard `(k, n)`.
@@ -303,7 +341,6 @@ struct RawHeader {
     missions_done: usize,
     missions_planned: usize,
     partial: bool,
-    ablation: Ablation,
     predictor: String,
     cases: BTreeMap<String, serde::de::IgnoredAny>,
 }
@@ -323,7 +360,7 @@ pub fn parse_header(text: &str, file: &str) -> Result<SummaryHeader> {
     let mut cases = Vec::new();
     for name in raw.cases.keys() {
         let case = serde_json::from_value(serde_json::Value::String(name.clone()))
-            .map_err(|_| anyhow!("{file}: unknown case {name:?} (expected normal or aeps)"))?;
+            .map_err(|e| anyhow!("{file}: {e}"))?;
         cases.push(case);
     }
     cases.sort();
@@ -335,7 +372,6 @@ pub fn parse_header(text: &str, file: &str) -> Result<SummaryHeader> {
             trials_requested: raw.trials_requested,
             shard,
             cases,
-            ablation: raw.ablation,
             predictor: raw.predictor,
         },
         missions_done: raw.missions_done,

@@ -1,5 +1,7 @@
-//! Aggregate statistics: means with Student-t confidence intervals, medians, Wilson
-//! intervals for rates, and a seeded paired bootstrap for relative changes.
+//! Aggregate statistics: means with seeded percentile-bootstrap intervals (which stay
+//! within the values' range, so a bounded quantity's interval respects its bounds),
+//! medians, Wilson intervals for rates, and seeded paired bootstraps for relative
+//! changes and differences.
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -16,7 +18,8 @@ pub struct Estimate {
     pub median: f64,
     /// Sample standard deviation.
     pub std: f64,
-    /// Lower end of the 95 % confidence interval of the mean (Student t).
+    /// Lower end of the 95 % confidence interval of the mean (percentile bootstrap,
+    /// 2000 resamples, seeded; NaN for fewer than two values).
     pub ci_low: f64,
     /// Upper end.
     pub ci_high: f64,
@@ -37,9 +40,26 @@ pub fn t_975(df: usize) -> f64 {
     }
 }
 
-/// Estimate from values (non-finite values are left out).
+/// Resamples of every bootstrap.
+pub const RESAMPLES: usize = 2000;
+
+/// The 2.5 % and 97.5 % quantiles of `boots` (sorted here; NaN when empty).
+fn quantiles_95(boots: &mut [f64]) -> (f64, f64) {
+    boots.sort_by(f64::total_cmp);
+    let q = |p: f64| {
+        if boots.is_empty() {
+            f64::NAN
+        } else {
+            boots[((boots.len() - 1) as f64 * p).round() as usize]
+        }
+    };
+    (q(0.025), q(0.975))
+}
+
+/// Estimate from values (non-finite values are left out); the interval of the mean
+/// is a percentile bootstrap seeded with `seed`.
 #[must_use]
-pub fn estimate(values: &[f64]) -> Estimate {
+pub fn estimate(values: &[f64], seed: u64) -> Estimate {
     let mut v: Vec<f64> = values.iter().copied().filter(|x| x.is_finite()).collect();
     let n = v.len();
     if n == 0 {
@@ -65,18 +85,22 @@ pub fn estimate(values: &[f64]) -> Estimate {
         0.0
     };
     let std = var.sqrt();
-    let half = if n > 1 {
-        t_975(n - 1) * std / (n as f64).sqrt()
+    let (ci_low, ci_high) = if n > 1 {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut boots: Vec<f64> = (0..RESAMPLES)
+            .map(|_| (0..n).map(|_| v[rng.random_range(0..n)]).sum::<f64>() / n as f64)
+            .collect();
+        quantiles_95(&mut boots)
     } else {
-        f64::NAN
+        (f64::NAN, f64::NAN)
     };
     Estimate {
         n,
         mean,
         median,
         std,
-        ci_low: mean - half,
-        ci_high: mean + half,
+        ci_low,
+        ci_high,
     }
 }
 
@@ -135,10 +159,15 @@ pub struct RelativeChange {
     pub ci_high: f64,
 }
 
-/// Seeded paired bootstrap (resampling trial pairs) of `mean(b) / mean(a) - 1`.
+/// A seeded paired bootstrap (resampling trial pairs) of `stat(sum a, sum b, n)`.
 /// Pairs with a non-finite member are left out.
-#[must_use]
-pub fn paired_relative_change(a: &[f64], b: &[f64], resamples: usize, seed: u64) -> RelativeChange {
+fn paired_bootstrap(
+    a: &[f64],
+    b: &[f64],
+    resamples: usize,
+    seed: u64,
+    stat: fn(f64, f64, usize) -> f64,
+) -> RelativeChange {
     let pairs: Vec<(f64, f64)> = a
         .iter()
         .zip(b)
@@ -146,13 +175,13 @@ pub fn paired_relative_change(a: &[f64], b: &[f64], resamples: usize, seed: u64)
         .map(|(x, y)| (*x, *y))
         .collect();
     let n = pairs.len();
-    let rel = |idx: &mut dyn Iterator<Item = usize>| {
+    let of = |idx: &mut dyn Iterator<Item = usize>| {
         let (mut sa, mut sb) = (0.0, 0.0);
         for i in idx {
             sa += pairs[i].0;
             sb += pairs[i].1;
         }
-        if sa == 0.0 { f64::NAN } else { sb / sa - 1.0 }
+        stat(sa, sb, n)
     };
     if n == 0 {
         return RelativeChange {
@@ -162,29 +191,39 @@ pub fn paired_relative_change(a: &[f64], b: &[f64], resamples: usize, seed: u64)
             ci_high: f64::NAN,
         };
     }
-    let change = rel(&mut (0..n));
+    let change = of(&mut (0..n));
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut boots: Vec<f64> = (0..resamples)
         .map(|_| {
             let draws: Vec<usize> = (0..n).map(|_| rng.random_range(0..n)).collect();
-            rel(&mut draws.into_iter())
+            of(&mut draws.into_iter())
         })
         .filter(|x| x.is_finite())
         .collect();
-    boots.sort_by(f64::total_cmp);
-    let q = |p: f64| {
-        if boots.is_empty() {
-            f64::NAN
-        } else {
-            boots[((boots.len() - 1) as f64 * p).round() as usize]
-        }
-    };
+    let (ci_low, ci_high) = quantiles_95(&mut boots);
     RelativeChange {
         pairs: n,
         change,
-        ci_low: q(0.025),
-        ci_high: q(0.975),
+        ci_low,
+        ci_high,
     }
+}
+
+/// Seeded paired bootstrap (resampling trial pairs) of `mean(b) / mean(a) - 1`.
+/// Pairs with a non-finite member are left out.
+#[must_use]
+pub fn paired_relative_change(a: &[f64], b: &[f64], resamples: usize, seed: u64) -> RelativeChange {
+    paired_bootstrap(a, b, resamples, seed, |sa, sb, _| {
+        if sa == 0.0 { f64::NAN } else { sb / sa - 1.0 }
+    })
+}
+
+/// Seeded paired bootstrap of the difference of means `mean(b) - mean(a)` (for a 0/1
+/// quantity such as success, a difference of rates). Pairs with a non-finite member
+/// are left out.
+#[must_use]
+pub fn paired_difference(a: &[f64], b: &[f64], resamples: usize, seed: u64) -> RelativeChange {
+    paired_bootstrap(a, b, resamples, seed, |sa, sb, n| (sb - sa) / n as f64)
 }
 
 #[cfg(test)]
@@ -193,11 +232,38 @@ mod tests {
 
     #[test]
     fn estimate_of_known_values() {
-        let e = estimate(&[1.0, 2.0, 3.0, 4.0, f64::NAN]);
+        let e = estimate(&[1.0, 2.0, 3.0, 4.0, f64::NAN], 3);
         assert_eq!(e.n, 4);
         assert!((e.mean - 2.5).abs() < 1e-12 && (e.median - 2.5).abs() < 1e-12);
-        let half = 3.182 * (5.0f64 / 3.0).sqrt() / 2.0;
-        assert!((e.ci_high - 2.5 - half).abs() < 1e-9);
+        assert!(e.ci_low < 2.5 && e.ci_high > 2.5, "{e:?}");
+        assert_eq!(e, estimate(&[1.0, 2.0, 3.0, 4.0], 3), "seeded");
+        assert!(
+            estimate(&[1.0], 3).ci_low.is_nan(),
+            "no interval from one value"
+        );
+    }
+
+    #[test]
+    fn a_bounded_quantity_keeps_its_interval_within_bounds() {
+        // Rare ones among zeros: a Student-t interval of the mean would reach below 0.
+        let mut v = vec![0.0; 18];
+        v.extend([1.0, 1.0]);
+        let e = estimate(&v, 11);
+        assert!(e.ci_low >= 0.0 && e.ci_high <= 1.0, "{e:?}");
+        let half = t_975(19) * e.std / 20f64.sqrt();
+        assert!(
+            e.mean - half < 0.0,
+            "the t interval would have left the bounds"
+        );
+    }
+
+    #[test]
+    fn paired_difference_of_rates() {
+        let a = [1.0, 0.0, 0.0, 1.0, 0.0];
+        let b = [1.0, 1.0, 0.0, 1.0, 1.0];
+        let d = paired_difference(&a, &b, 2000, 5);
+        assert!((d.change - 0.4).abs() < 1e-12);
+        assert!(d.ci_low >= 0.0 && d.ci_high <= 1.0 && d.ci_low <= 0.4);
     }
 
     #[test]

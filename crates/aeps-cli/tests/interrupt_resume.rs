@@ -67,7 +67,7 @@ fn wait_ok(child: Child, what: &str) {
 /// Digests of everything a run writes except run.json (wall clock, host).
 fn digests(dir: &Path) -> BTreeMap<String, String> {
     let mut out = BTreeMap::new();
-    for sub in ["", "mcap"] {
+    for sub in ["", "mcap", "decisions", "candidates"] {
         for e in std::fs::read_dir(dir.join(sub)).unwrap() {
             let e = e.unwrap();
             let name = e.file_name().to_string_lossy().into_owned();
@@ -126,12 +126,10 @@ fn check_interrupted(dir: &Path, what: &str) -> usize {
         Some(done < PLANNED),
         "{what}: partial flag"
     );
-    // SIGKILL may land between the trials.csv and summary.json renames: one row more.
+    // trials.csv is rewritten after every mission, summary.json at most every few
+    // seconds and at the end: the summary may lag the rows, never lead them.
     let n = rows(dir);
-    assert!(
-        n == done || n == done + 1,
-        "{what}: {n} rows, summary {done}"
-    );
+    assert!(n >= done, "{what}: {n} rows, summary {done}");
     let csv = std::fs::read_to_string(dir.join("trials.csv")).unwrap();
     let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
     let col = header.iter().position(|c| *c == "mcap").unwrap();
@@ -164,7 +162,11 @@ fn killed_runs_resume_to_the_uninterrupted_bytes() {
     let other = root.join("reference-2-threads");
     wait_ok(start_run(&scenario, &other, 2), "second reference run");
     let want = digests(&reference);
-    assert_eq!(want.len(), 2 + PLANNED, "summary, trials.csv and the MCAPs");
+    assert_eq!(
+        want.len(),
+        4 + 3 * PLANNED,
+        "summary, trials.csv, decisions.csv, candidates.csv, the MCAPs and the per-mission records"
+    );
     assert_eq!(
         want,
         digests(&other),

@@ -9,8 +9,8 @@ use std::fs;
 use std::path::{Path, PathBuf};
 
 use aeps_cli::mcap_log::{
-    McapLogError, McapLogger, McapStats, TOPIC_EVENTS, TOPIC_LIDAR, TOPIC_PLAN, TOPIC_POWER,
-    TOPIC_SCENE, TOPIC_SCENE_STATIC, TOPIC_TF, TOPIC_UAV_STATE, TOPICS, verify_mcap,
+    McapLogError, McapLogger, McapStats, TOPIC_DECISIONS, TOPIC_EVENTS, TOPIC_LIDAR, TOPIC_PLAN,
+    TOPIC_POWER, TOPIC_SCENE, TOPIC_SCENE_STATIC, TOPIC_TF, TOPIC_UAV_STATE, TOPICS, verify_mcap,
 };
 use aeps_core::Vec3;
 use aeps_core::predictor::Knot;
@@ -59,6 +59,7 @@ impl Spec {
             (TOPIC_EVENTS, every(self.event_every)),
             (TOPIC_POWER, f),
             (TOPIC_UAV_STATE, f),
+            (TOPIC_DECISIONS, 0),
         ]
         .into_iter()
         .map(|(t, n)| (t.to_string(), n))
@@ -312,6 +313,7 @@ fn round_trip_reads_back_every_message_with_crcs_checked() {
             "foxglove.Log",
             "aeps.Power",
             "aeps.UavState",
+            "aeps.Decision",
         ]
     );
 
@@ -598,7 +600,7 @@ fn a_real_mission_logs_everything_it_emits() {
         "scenarios/high.toml",
     )
     .unwrap();
-    let spec = MissionSpec::new(&scenario, Case::Aeps, 0);
+    let spec = MissionSpec::new(&scenario, Case::AEPS, 0);
     let mut recorder = Recorder::default();
     Mission::run(&spec, &mut recorder).unwrap();
     let path = test_dir("real_mission").join("high_aeps_0000.mcap");
@@ -616,6 +618,7 @@ fn a_real_mission_logs_everything_it_emits() {
         (TOPIC_EVENTS, recorder.events.len() as u64),
         (TOPIC_POWER, frames),
         (TOPIC_UAV_STATE, frames),
+        (TOPIC_DECISIONS, recorder.decisions.len() as u64),
     ]
     .into_iter()
     .map(|(t, n)| (t.to_string(), n))

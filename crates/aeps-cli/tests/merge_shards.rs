@@ -114,7 +114,7 @@ fn parsed_rows_give_back_the_files() {
     let folder = read_run_folder(&f.whole).unwrap();
     assert_eq!(folder.rows.len(), 8);
     assert!(!folder.has_mcap());
-    let aeps0 = &folder.rows[&(0, Case::Aeps)].result;
+    let aeps0 = &folder.rows[&(0, Case::AEPS)].result;
     assert!(aeps0.predictor_mae_w.is_finite());
     assert!(
         folder.rows[&(0, Case::Normal)]

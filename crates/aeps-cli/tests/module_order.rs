@@ -6,12 +6,13 @@ use std::collections::BTreeSet;
 use std::path::Path;
 
 /// From the bottom up, as ARCHITECTURE.md lists them.
-const LAYERS: [&str; 14] = [
+const LAYERS: [&str; 15] = [
     "csv",
     "columns",
     "stats",
     "summary",
     "run_folder",
+    "decisions",
     "mcap_log",
     "run",
     "merge",

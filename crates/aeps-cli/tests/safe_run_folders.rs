@@ -63,7 +63,20 @@ fn force_leaves_only_the_new_runs_files() {
     run(&sc, &opts(1, false, true)).unwrap();
     assert_eq!(
         files(&dir),
-        ["notes.txt", "run.json", "summary.json", "trials.csv"],
+        [
+            "candidates.csv",
+            "candidates/",
+            "candidates/trial-00000-aeps.csv",
+            "candidates/trial-00000-normal.csv",
+            "decisions.csv",
+            "decisions/",
+            "decisions/trial-00000-aeps.csv",
+            "decisions/trial-00000-normal.csv",
+            "notes.txt",
+            "run.json",
+            "summary.json",
+            "trials.csv"
+        ],
         "only the new run's files (and the user's) are left"
     );
     let csv = std::fs::read_to_string(dir.join("trials.csv")).unwrap();

@@ -5,7 +5,7 @@ use aeps_cli::sweep::{
     CONFIG_BEGIN, CONFIG_END, Manifest, ManifestSet, ManifestVariant, SLURM_TEMPLATE, SetArg,
     SlurmOptions, SweepOptions, expand, prepare, slurm_script,
 };
-use aeps_sim::mission::Ablation;
+use aeps_sim::mission::Case;
 use std::path::{Path, PathBuf};
 
 fn root() -> PathBuf {
@@ -34,7 +34,7 @@ fn opts(out: &Path, set: &[&str]) -> SweepOptions {
         trials: 2,
         out: Some(out.to_path_buf()),
         threads: 1,
-        ablation: Ablation::None,
+        cases: vec![Case::Normal, Case::AEPS],
         mcap: false,
         model: None,
         force: false,
@@ -157,7 +157,16 @@ fn prepare_writes_each_variant_and_the_manifest() {
     }
     let m = aeps_cli::sweep::read_manifest(&out).unwrap();
     assert_eq!(m, p.manifest);
-    assert_eq!(m.run_args, ["--predictor", "physics", "--no-mcap"]);
+    assert_eq!(
+        m.run_args,
+        [
+            "--predictor",
+            "physics",
+            "--case",
+            "normal,aeps",
+            "--no-mcap"
+        ]
+    );
     assert_eq!(
         m.variants[1].set,
         [("world.vehicle_count".to_string(), "6".to_string())]

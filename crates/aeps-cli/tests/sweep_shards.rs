@@ -8,7 +8,7 @@ use aeps_cli::run::{RunOptions, run};
 use aeps_cli::sweep::{
     LocalOutcome, SetArg, SlurmOptions, SweepOptions, collect, emit_slurm, prepare, run_local,
 };
-use aeps_sim::mission::Ablation;
+use aeps_sim::mission::Case;
 use aeps_sim::scenario::load_scenario;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -35,7 +35,7 @@ fn opts(out: &Path, mcap: bool) -> SweepOptions {
         trials: 3,
         out: Some(out.to_path_buf()),
         threads: 2,
-        ablation: Ablation::None,
+        cases: vec![Case::Normal, Case::AEPS],
         mcap,
         model: None,
         force: false,

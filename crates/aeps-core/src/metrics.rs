@@ -2,7 +2,9 @@
 //!
 //! - Trajectory complexity: the path resampled every `sample_spacing_m` (0.5 m) of arc
 //!   length, Menger curvature of consecutive triples, samples below `min_speed_mps`
-//!   (0.5 m/s) skipped; mean, variance and maximum (1/m).
+//!   (1.5 m/s, half the slowest avoidance speed of the paper's action modes) skipped,
+//!   so hovering and slow turns on the spot do not count as agility; variance (the
+//!   paper's trajectory complexity), mean and maximum (1/m).
 //! - Safety: the minimum hull-to-surface clearance (m), 0 after a collision.
 //! - Agility `A = P_peak / P_ref + C_max / C_ref + S_min / S_ref` with the references
 //!   named parameters ([`AgilityConfig`]).
@@ -16,7 +18,9 @@ use crate::math::Vec3;
 pub struct ComplexityConfig {
     /// Arc length between resampled points (m). Default 0.5.
     pub sample_spacing_m: f64,
-    /// Samples slower than this are skipped (m/s). Default 0.5.
+    /// Samples slower than this are skipped (m/s). Default 1.5: half the slowest
+    /// avoidance speed of the paper's action modes (3 m/s), so the curvature of
+    /// flying slowly (take-off, braking to a stop) is not counted as agility.
     pub min_speed_mps: f64,
 }
 
@@ -24,7 +28,7 @@ impl Default for ComplexityConfig {
     fn default() -> Self {
         ComplexityConfig {
             sample_spacing_m: 0.5,
-            min_speed_mps: 0.5,
+            min_speed_mps: 1.5,
         }
     }
 }

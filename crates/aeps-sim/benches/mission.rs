@@ -22,7 +22,7 @@ fn bench(c: &mut Criterion) {
             .expect("scenario");
     let mut g = c.benchmark_group("mission_high");
     g.sample_size(10);
-    for case in [Case::Normal, Case::Aeps] {
+    for case in [Case::Normal, Case::AEPS] {
         let spec = MissionSpec::new(&sc, case, 0);
         let r = Mission::run(&spec, &mut NullObserver).expect("runs");
         let t0 = std::time::Instant::now();

@@ -35,7 +35,7 @@ fn cost(sc: &Scenario) -> (f64, f64) {
     let mut per_sim_s = Vec::new();
     let mut sim = 0.0;
     for trial in 0..TRIALS {
-        for case in [Case::Normal, Case::Aeps] {
+        for case in [Case::Normal, Case::AEPS] {
             let spec = MissionSpec::new(sc, case, trial);
             let t0 = Instant::now();
             let r = Mission::run(&spec, &mut NullObserver).expect("mission runs");

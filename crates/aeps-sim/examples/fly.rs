@@ -18,7 +18,7 @@ fn main() {
             std::process::exit(2);
         }
     };
-    for case in [Case::Normal, Case::Aeps] {
+    for case in [Case::Normal, Case::AEPS] {
         let spec = MissionSpec::new(&sc, case, trial);
         match Mission::run(&spec, &mut NullObserver) {
             Ok(r) => println!("{r:#?}"),

@@ -11,8 +11,8 @@
 
 use crate::fly::FlightStep;
 use crate::fly::uav::UavModel;
-use crate::mission::{Ablation, Mission, MissionSpec};
-use crate::plan::Case;
+use crate::mission::{Mission, MissionSpec};
+use crate::plan::{Case, Variant};
 use crate::scenario::Scenario;
 use crate::seeds::Stream;
 use crate::telemetry::TelemetryObserver;
@@ -94,7 +94,7 @@ pub fn generate(
 ) -> Result<Vec<PowerSample>, crate::Error> {
     let mut out = Vec::new();
     for trial in trials {
-        let spec = MissionSpec::new(sc, Case::Aeps, trial).ablation(Ablation::PhysicsPredictor);
+        let spec = MissionSpec::new(sc, Case::Aeps(Variant::Physics), trial);
         let mut rec = PlanRecorder::default();
         Mission::run(&spec, &mut rec)?;
         let wind = TurbulentWind::new(&sc.wind, spec.seeds.trial(trial).stage(Stream::Wind))?;

@@ -5,6 +5,7 @@
 //! [`NullObserver`] discards everything. Times are simulation seconds.
 
 pub use crate::fly::uav::BindingLimit;
+use crate::plan::{AvoidanceMode, Decision, PlanKind};
 use crate::world::ObstacleState;
 use aeps_core::predictor::Knot;
 
@@ -89,6 +90,16 @@ pub trait TelemetryObserver {
     fn on_lidar(&mut self, _t_s: f64, _sensor_position: [f64; 3], _points_world: &[[f64; 3]]) {}
     /// A new plan handed to the controller, with the avoidance mode's name.
     fn on_plan(&mut self, _t_s: f64, _knots: &[Knot], _mode: &str) {}
+    /// A threat replan's decision: every candidate weighed and the choice, with the
+    /// kind and mode of the plan adopted.
+    fn on_decision(
+        &mut self,
+        _t_s: f64,
+        _decision: &Decision,
+        _kind: PlanKind,
+        _mode: &AvoidanceMode,
+    ) {
+    }
     /// An event.
     fn on_event(&mut self, _t_s: f64, _level: EventLevel, _message: &str) {}
 }
@@ -112,6 +123,8 @@ pub struct Recorder {
     pub plans: Vec<(f64, Vec<Knot>, String)>,
     /// `(t, level, message)` per event.
     pub events: Vec<(f64, EventLevel, String)>,
+    /// `(t, decision)` per threat replan.
+    pub decisions: Vec<(f64, Decision)>,
 }
 
 impl TelemetryObserver for Recorder {
@@ -129,5 +142,14 @@ impl TelemetryObserver for Recorder {
     }
     fn on_event(&mut self, t_s: f64, level: EventLevel, message: &str) {
         self.events.push((t_s, level, message.to_string()));
+    }
+    fn on_decision(
+        &mut self,
+        t_s: f64,
+        decision: &Decision,
+        _kind: PlanKind,
+        _mode: &AvoidanceMode,
+    ) {
+        self.decisions.push((t_s, decision.clone()));
     }
 }

@@ -83,7 +83,7 @@ fn canonical_plan() -> (Plan, f64, f64) {
     let route = PatrolRoute::new(vec![[0.0, 0.0, 12.0], [200.0, 0.0, 12.0]]).unwrap();
     let mut planner = Planner::new(
         PlannerConfig::default(),
-        Case::Aeps,
+        Case::AEPS,
         route,
         model,
         &PowerSystemConfig::default().budget(),

@@ -45,7 +45,7 @@ fn digest(rec: &Recorder) -> String {
 #[test]
 fn same_seed_same_bits() {
     let sc = scenario();
-    for case in [Case::Normal, Case::Aeps] {
+    for case in [Case::Normal, Case::AEPS] {
         let spec = MissionSpec::new(&sc, case, 3);
         let (mut r1, mut r2) = (Recorder::default(), Recorder::default());
         let a = Mission::run(&spec, &mut r1).expect("runs");
@@ -63,7 +63,7 @@ fn same_seed_same_bits() {
 fn a_mission_stepped_by_a_host_equals_a_run() {
     // An external host steps the mission itself and reads it between steps.
     let sc = scenario();
-    let spec = MissionSpec::new(&sc, Case::Aeps, 3);
+    let spec = MissionSpec::new(&sc, Case::AEPS, 3);
     let (mut r1, mut r2) = (Recorder::default(), Recorder::default());
     let whole = Mission::run(&spec, &mut r1).expect("runs");
     let mut mission = Mission::new(spec).expect("builds");
@@ -113,7 +113,7 @@ fn different_seeds_differ_and_cases_share_the_world() {
         ra.static_scene, rb.static_scene,
         "different seeds must give different worlds"
     );
-    let (c, rc) = run(0, Case::Aeps);
+    let (c, rc) = run(0, Case::AEPS);
     assert_eq!(a.seed, c.seed);
     assert_eq!(
         ra.static_scene, rc.static_scene,
@@ -125,7 +125,7 @@ fn different_seeds_differ_and_cases_share_the_world() {
 #[test]
 fn injected_fault_is_a_numerical_fault_outcome() {
     let sc = scenario();
-    let spec = MissionSpec::new(&sc, Case::Aeps, 0).inject_fault_at(2.0);
+    let spec = MissionSpec::new(&sc, Case::AEPS, 0).inject_fault_at(2.0);
     let r =
         Mission::run(&spec, &mut Recorder::default()).expect("a fault is an outcome, not an error");
     assert_eq!(r.outcome, aeps_sim::mission::Outcome::NumericalFault);

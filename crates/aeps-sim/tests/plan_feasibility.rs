@@ -17,7 +17,7 @@ fn every_plan_respects_its_modes_acceleration_limit() {
     for name in ["low.toml", "high.toml"] {
         let sc = load_scenario(&dir.join(name)).unwrap();
         for trial in 0..3 {
-            for case in [Case::Normal, Case::Aeps] {
+            for case in [Case::Normal, Case::AEPS] {
                 let spec = MissionSpec::new(&sc, case, trial);
                 let r = Mission::run(&spec, &mut NullObserver).unwrap();
                 println!(

@@ -67,8 +67,42 @@ pub const TOPIC_POWER: &str = "/power";
 /// The UAV's state, each frame: JSON `aeps.UavState` (see [`UAV_STATE_FIELDS`]).
 pub const TOPIC_UAV_STATE: &str = "/uav_state";
 
+/// Each threat replan's decision: JSON `aeps.Decision` (see [`DECISION_FIELDS`]).
+pub const TOPIC_DECISIONS: &str = "/decisions";
+
+/// Fields of a `/decisions` message, `(name, description)`, all JSON numbers except
+/// `kind`, a string (`avoid`, `avoid-fallback`, `safe-stop`).
+pub const DECISION_FIELDS: [(&str, &str); 11] = [
+    ("t_s", "Decision time (s)"),
+    ("track", "Lidar track id of the threat"),
+    ("time_to_conflict_s", "Predicted time to the conflict (s)"),
+    ("candidates", "Candidate modes weighed"),
+    (
+        "chosen",
+        "Index of the chosen candidate, -1 for the fixed normal mode",
+    ),
+    (
+        "chosen_no_precharge",
+        "The gate's choice without pre-charge, -1 for the fixed mode",
+    ),
+    (
+        "energy_gate_bound",
+        "1 when the energy test rejected a candidate that passed the others",
+    ),
+    (
+        "kind",
+        "The plan adopted: avoid, avoid-fallback or safe-stop",
+    ),
+    ("clearance_m", "Clearance of the mode flown (m)"),
+    ("speed_mps", "Speed of the mode flown (m/s)"),
+    (
+        "accel_limit_mps2",
+        "Acceleration limit of the mode flown (m/s^2)",
+    ),
+];
+
 /// Every topic a logger writes, in channel order.
-pub const TOPICS: [&str; 8] = [
+pub const TOPICS: [&str; 9] = [
     TOPIC_SCENE_STATIC,
     TOPIC_SCENE,
     TOPIC_PLAN,
@@ -77,6 +111,7 @@ pub const TOPICS: [&str; 8] = [
     TOPIC_EVENTS,
     TOPIC_POWER,
     TOPIC_UAV_STATE,
+    TOPIC_DECISIONS,
 ];
 
 /// The fixed frame of every message.
@@ -314,6 +349,7 @@ enum Topic {
     Events = 5,
     Power = 6,
     UavState = 7,
+    Decisions = 8,
 }
 
 impl Topic {

@@ -2,8 +2,10 @@
 //! the two JSON messages (`/power`, `/uav_state`) with their JSON Schemas.
 
 use super::{
-    POWER_FIELDS, TOPIC_EVENTS, TOPIC_LIDAR, TOPIC_SCENE, TOPIC_TF, TOPICS, UAV_STATE_FIELDS,
+    DECISION_FIELDS, POWER_FIELDS, TOPIC_EVENTS, TOPIC_LIDAR, TOPIC_SCENE, TOPIC_TF, TOPICS,
+    UAV_STATE_FIELDS,
 };
+use aeps_sim::plan::{AvoidanceMode, Decision, PlanKind};
 use aeps_sim::telemetry::{BindingLimit, StepFrame};
 use foxglove::Encode;
 use foxglove::messages::{FrameTransform, Log, PointCloud, SceneUpdate};
@@ -39,6 +41,13 @@ pub(super) fn register_channels<W: io::Write + io::Seek>(
             &json_schema("aeps.UavState", &UAV_STATE_FIELDS, Some("binding")),
         )
         .map_err(RegisterError::Mcap)?;
+    let decision = writer
+        .add_schema(
+            "aeps.Decision",
+            "jsonschema",
+            &json_schema("aeps.Decision", &DECISION_FIELDS, Some("kind")),
+        )
+        .map_err(RegisterError::Mcap)?;
     let channels = [
         (scene, "protobuf"),
         (scene, "protobuf"),
@@ -48,6 +57,7 @@ pub(super) fn register_channels<W: io::Write + io::Seek>(
         (log, "protobuf"),
         (power, "json"),
         (uav_state, "json"),
+        (decision, "json"),
     ];
     let mut ids = [0; TOPICS.len()];
     for (i, (topic, (schema, encoding))) in TOPICS.iter().zip(channels).enumerate() {
@@ -127,6 +137,42 @@ pub(super) struct UavStateMessage {
     wind_north_mps: f64,
     wind_up_mps: f64,
     wind_speed_mps: f64,
+}
+
+/// The `/decisions` message; its fields are [`DECISION_FIELDS`].
+#[derive(Serialize)]
+pub(super) struct DecisionMessage {
+    t_s: f64,
+    track: u64,
+    time_to_conflict_s: f64,
+    candidates: usize,
+    chosen: i64,
+    chosen_no_precharge: i64,
+    energy_gate_bound: u8,
+    kind: &'static str,
+    clearance_m: f64,
+    speed_mps: f64,
+    accel_limit_mps2: f64,
+}
+
+impl DecisionMessage {
+    /// A decision and the plan it adopted.
+    pub(super) fn of(t_s: f64, d: &Decision, kind: PlanKind, mode: &AvoidanceMode) -> Self {
+        let index = |i: Option<usize>| i.map_or(-1, |i| i as i64);
+        DecisionMessage {
+            t_s,
+            track: d.track,
+            time_to_conflict_s: d.time_to_conflict_s,
+            candidates: d.candidates.len(),
+            chosen: index(d.chosen),
+            chosen_no_precharge: index(d.chosen_no_precharge),
+            energy_gate_bound: u8::from(d.energy_gate_bound()),
+            kind: kind.name(),
+            clearance_m: mode.clearance_m,
+            speed_mps: mode.speed_mps,
+            accel_limit_mps2: mode.accel_limit_mps2,
+        }
+    }
 }
 
 impl PowerMessage {

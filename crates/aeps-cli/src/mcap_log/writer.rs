@@ -3,9 +3,12 @@
 //! completes, syncs and renames into place.
 
 use super::scene::{self, timestamp};
-use super::schemas::{PowerMessage, RegisterError, UavStateMessage, register_channels};
+use super::schemas::{
+    DecisionMessage, PowerMessage, RegisterError, UavStateMessage, register_channels,
+};
 use super::{MAX_TIME_S, McapLogError, McapLogOptions, McapStats, NS_PER_S, TOPICS, Topic};
 use aeps_core::predictor::Knot;
+use aeps_sim::plan::{AvoidanceMode, Decision, PlanKind};
 use aeps_sim::telemetry::{EventLevel, StepFrame, TelemetryObserver};
 use aeps_sim::world::ObstacleState;
 use foxglove::Encode;
@@ -364,6 +367,17 @@ impl TelemetryObserver for McapLogger {
 
     fn on_event(&mut self, t_s: f64, level: EventLevel, message: &str) {
         self.guarded(|s| s.event(t_s, level, message));
+    }
+
+    fn on_decision(&mut self, t_s: f64, decision: &Decision, kind: PlanKind, mode: &AvoidanceMode) {
+        self.guarded(|s| {
+            let t_ns = s.time_ns(t_s)?;
+            s.write_json(
+                Topic::Decisions,
+                t_ns,
+                &DecisionMessage::of(t_s, decision, kind, mode),
+            )
+        });
     }
 }
 

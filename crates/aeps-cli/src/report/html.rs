@@ -64,16 +64,11 @@ fn est_cell(e: Option<&Estimate>) -> String {
 }
 
 fn summary_table_html(s: &Summary) -> String {
-    let paper = |m: &str| match m {
-        "safety_min_m" => Some(s.paper.safety_change),
-        "curvature_mean_per_m" => Some(s.paper.complexity_change),
-        "agility" => Some(s.paper.agility_change),
-        "duration_s" => s.paper.duration_change,
-        _ => None,
-    };
-    // Normal first, as in the printed table.
+    // The paper's figure only beside the quantity the paper defines.
+    let paper = |m: &str| s.paper.iter().find(|p| p.metric == m).map(|p| p.change);
+    // In ladder order, as in the printed table.
     let mut cases: Vec<&String> = s.cases.keys().collect();
-    cases.sort_by_key(|c| (c.as_str() != "normal", c.as_str() != "aeps", c.as_str()));
+    cases.sort_by_key(|c| c.parse::<aeps_sim::plan::Case>().ok());
     let mut o = String::from("<table>\n<thead><tr><th>metric</th>");
     for c in &cases {
         o.push_str(&format!("<th>{} mean [95 % CI]</th>", html_escape(c)));
@@ -129,13 +124,13 @@ pub(super) fn html(s: &Summary, figures: &[Rendered], notes: &[String]) -> Strin
         ""
     };
     o.push_str(&format!(
-        "<p>master seed {}, {} trials requested, shard {}, missions {}/{}{partial}, ablation {}, predictor {}.</p>\n",
+        "<p>master seed {}, {} trials requested, shard {}, missions {}/{}{partial}, cases {}, predictor {}.</p>\n",
         s.master_seed,
         s.trials_requested,
         html_escape(&s.shard),
         s.missions_done,
         s.missions_planned,
-        html_escape(s.ablation.name()),
+        html_escape(&s.cases.keys().cloned().collect::<Vec<_>>().join(", ")),
         html_escape(&s.predictor)
     ));
     for n in notes {

@@ -90,11 +90,10 @@ pub fn parse_mission_id(s: &str) -> Result<(u64, Case)> {
     let rest = bare.strip_prefix("trial-").ok_or_else(bad)?;
     let (num, case) = rest.split_once('-').ok_or_else(bad)?;
     let trial: u64 = num.parse().map_err(|_| bad())?;
-    let case = match case {
-        "normal" => Case::Normal,
-        "aeps" => Case::Aeps,
-        _ => return Err(bad()),
-    };
+    let case = Case::ALL
+        .into_iter()
+        .find(|c| c.file_stem() == case)
+        .ok_or_else(bad)?;
     Ok((trial, case))
 }
 
@@ -186,7 +185,7 @@ fn mission_figures(page: &mut Page, folder: &RunFolder, chosen: &[(u64, Case)]) 
         };
         page.figures
             .push(render(&page.dir, &format!("power-{id}"), cap, &fig)?);
-        if key.1 == Case::Aeps {
+        if key.1.predicts() {
             let cap = format!(
                 "The current plan's predicted power for now (predicted_w) against the power flown (load_w), and their difference, {}.",
                 describe(&row.result)
@@ -207,7 +206,7 @@ fn scatter_figure(page: &mut Page, folder: &RunFolder) -> Result<()> {
     let aeps: Vec<&TrialRow> = folder
         .rows
         .values()
-        .filter(|r| r.result.case == Case::Aeps)
+        .filter(|r| r.result.case == Case::AEPS)
         .take(SCATTER_MISSIONS)
         .collect();
     if aeps.is_empty() {
@@ -271,7 +270,12 @@ fn dist_figures(page: &mut Page, folder: &RunFolder) -> Result<()> {
                     })
                     .filter(|p| p.1.is_finite())
                     .collect();
-                let est = estimate(&points.iter().map(|p| p.1).collect::<Vec<_>>());
+                // Seeded as summary.json's estimate of the metric, so the two agree.
+                let seed = crate::summary::seed_of(
+                    aeps_sim::seeds::Seeds::new(folder.header.run.master_seed),
+                    &["estimate", case.name(), m],
+                );
+                let est = estimate(&points.iter().map(|p| p.1).collect::<Vec<_>>(), seed);
                 Strip {
                     case: *case,
                     points,
@@ -347,13 +351,13 @@ mod tests {
     fn mission_names_round_trip() {
         assert_eq!(
             parse_mission_id("trial-00012-aeps").unwrap(),
-            (12, Case::Aeps)
+            (12, Case::AEPS)
         );
         assert_eq!(
             parse_mission_id("mcap/trial-00003-normal.mcap").unwrap(),
             (3, Case::Normal)
         );
-        assert_eq!(mission_id(12, Case::Aeps), "trial-00012-aeps");
+        assert_eq!(mission_id(12, Case::AEPS), "trial-00012-aeps");
         assert!(parse_mission_id("trial-1-fast").is_err());
         assert!(parse_mission_id("00001-aeps").is_err());
     }

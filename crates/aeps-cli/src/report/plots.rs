@@ -38,8 +38,13 @@ const C_GRID: RGBColor = RGBColor(120, 120, 120);
 
 fn case_color(c: Case) -> RGBColor {
     match c {
+        Case::Passive => RGBColor(127, 127, 127),
         Case::Normal => RGBColor(31, 119, 180),
-        Case::Aeps => RGBColor(214, 39, 40),
+        Case::NormalGeometry => RGBColor(23, 190, 207),
+        Case::Greedy => RGBColor(188, 189, 34),
+        Case::Aeps(aeps_sim::plan::Variant::Full) => RGBColor(214, 39, 40),
+        Case::Aeps(_) => RGBColor(227, 119, 194),
+        Case::Oracle => RGBColor(140, 86, 75),
     }
 }
 

@@ -3,6 +3,7 @@
 
 use super::{INTERRUPTED, RunOptions};
 use crate::columns::mcap_name;
+use crate::decisions;
 use crate::mcap_log::{McapLogOptions, McapLogger};
 use crate::run_folder::{self, RunConfig, write_atomic};
 use crate::summary::Summary;
@@ -14,19 +15,21 @@ use aeps_sim::telemetry::NullObserver;
 use anyhow::{Context, Result};
 use std::collections::BTreeMap;
 
+/// Least wall time between two rewrites of summary.json during a run.
+const SUMMARY_EVERY: std::time::Duration = std::time::Duration::from_secs(5);
+
 /// Fly one mission, with its MCAP log if asked.
 fn fly(sc: &Scenario, opts: &RunOptions, trial: u64, case: Case) -> Result<MissionResult> {
     // Each mission loads its own copy of the model (a small file): predictors are
     // `Send`, not shared between threads, and loading is deterministic.
-    let learned = match (&opts.model, case) {
-        (Some(path), Case::Aeps) => Some(
+    let learned = match &opts.model {
+        Some(path) if case.predicts() => Some(
             aeps_nn::load_predictor(path).with_context(|| format!("loading {}", path.display()))?,
         ),
         _ => None,
     };
     let spec = MissionSpec::new(sc, case, trial)
         .seeds(Seeds::new(opts.master_seed))
-        .ablation(opts.ablation)
         .predictor(learned.as_deref());
     if opts.mcap {
         let path = opts.out.join(mcap_name(trial, case));
@@ -40,10 +43,13 @@ fn fly(sc: &Scenario, opts: &RunOptions, trial: u64, case: Case) -> Result<Missi
             .with_context(|| format!("trial {trial} ({})", case.name()))?;
         log.finish()
             .with_context(|| format!("cannot finish {}", path.display()))?;
+        decisions::write_mission(&opts.out, &r)?;
         Ok(r)
     } else {
-        Ok(Mission::run(&spec, &mut NullObserver)
-            .with_context(|| format!("trial {trial} ({})", case.name()))?)
+        let r = Mission::run(&spec, &mut NullObserver)
+            .with_context(|| format!("trial {trial} ({})", case.name()))?;
+        decisions::write_mission(&opts.out, &r)?;
+        Ok(r)
     }
 }
 
@@ -125,6 +131,10 @@ pub(super) fn execute(
         run_folder::write_results(&opts.out, &header, opts.mcap, results, planned)
     };
     write(&results)?;
+    // trials.csv after every mission; summary.json (its bootstraps cost more than a
+    // mission in a large ladder run) at most every SUMMARY_EVERY and at the end, so a
+    // killed run's summary lags its rows by a few seconds at most.
+    let mut summary_written = std::time::Instant::now();
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(opts.threads)
         .build()
@@ -153,7 +163,13 @@ pub(super) fn execute(
                         res.outcome.name()
                     ));
                     results.insert((trial, case), res);
-                    if let Err(e) = write(&results) {
+                    let written = if summary_written.elapsed() >= SUMMARY_EVERY {
+                        summary_written = std::time::Instant::now();
+                        write(&results).map(|_| ())
+                    } else {
+                        run_folder::write_trials(&opts.out, &header, opts.mcap, &results)
+                    };
+                    if let Err(e) = written {
                         first_error.get_or_insert(e);
                     }
                 }
@@ -169,6 +185,9 @@ pub(super) fn execute(
     let state = if results.len() < planned {
         "partial"
     } else {
+        // Every mission's records are on disk: the folder's decisions.csv and
+        // candidates.csv, in (trial, case) order.
+        decisions::concatenate(&opts.out, &header.missions())?;
         "complete"
     };
     run_json(opts, config, started, (state, results.len(), resumed_with))?;

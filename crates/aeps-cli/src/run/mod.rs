@@ -12,7 +12,6 @@ pub use resume::{ResumeState, load_resume, resume};
 
 use crate::run_folder::{self, RUN_CONFIG_VERSION, RunConfig};
 use crate::summary::{RunHeader, Summary};
-use aeps_sim::mission::Ablation;
 use aeps_sim::plan::Case;
 use aeps_sim::scenario::Scenario;
 use anyhow::{Context, Result};
@@ -44,8 +43,7 @@ impl RunOptions {
             master_seed: sc.master_seed,
             threads: 1,
             out: out.into(),
-            cases: vec![Case::Normal, Case::Aeps],
-            ablation: Ablation::None,
+            cases: vec![Case::Normal, Case::AEPS],
             mcap: true,
             shard: (1, 1),
             force: false,
@@ -73,7 +71,6 @@ impl RunOptions {
             trials: opts.trials,
             seed: (opts.master_seed != sc.master_seed).then_some(opts.master_seed),
             cases: opts.cases.clone(),
-            ablation: opts.ablation,
             mcap: opts.mcap,
             shard: opts.shard,
             model: opts.model.clone(),
@@ -96,10 +93,8 @@ pub struct RunOptions {
     pub threads: usize,
     /// Output folder.
     pub out: PathBuf,
-    /// Cases to fly.
+    /// Cases to fly, in [`Case`] order.
     pub cases: Vec<Case>,
-    /// AEPS ablation.
-    pub ablation: Ablation,
     /// Write MCAP logs.
     pub mcap: bool,
     /// Shard `(k, n)`, 1-based k.
@@ -113,14 +108,14 @@ pub struct RunOptions {
 }
 
 impl RunOptions {
-    /// The predictor of the AEPS case as the summary names it: `oracle`, `physics`,
-    /// or the model's kind and file, `bnn (models/bnn.json)`.
+    /// The learned predictor of the predicting cases (aeps and its variants but
+    /// aeps:physics) as the summary names it: `physics`, or the model's kind and file,
+    /// `bnn (models/bnn.json)`.
     #[must_use]
     pub fn predictor_name(&self) -> String {
-        match (&self.model, self.ablation) {
-            (_, Ablation::Oracle) => "oracle".to_string(),
-            (_, Ablation::PhysicsPredictor) | (None, _) => "physics".to_string(),
-            (Some(p), _) => format!(
+        match &self.model {
+            None => "physics".to_string(),
+            Some(p) => format!(
                 "{} ({})",
                 aeps_nn::model_kind(p)
                     .map(|k| format!("{k:?}").to_lowercase())
@@ -139,7 +134,6 @@ impl RunOptions {
             trials_requested: self.trials,
             shard: self.shard,
             cases: self.cases.clone(),
-            ablation: self.ablation,
             predictor,
         }
     }

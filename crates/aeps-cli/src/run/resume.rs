@@ -64,7 +64,6 @@ pub fn load_resume(dir: &Path, threads: usize, progress: bool) -> Result<ResumeS
         threads,
         out: dir.to_path_buf(),
         cases: config.cases.clone(),
-        ablation: config.ablation,
         mcap: config.mcap,
         shard: config.shard,
         force: false,
@@ -91,6 +90,10 @@ pub fn load_resume(dir: &Path, threads: usize, progress: bool) -> Result<ResumeS
             // A finished row always has its complete MCAP (the log is renamed into
             // place before the row is written); fly it again if it went missing.
             if options.mcap && !dir.join(mcap_name(r.trial, r.case)).is_file() {
+                continue;
+            }
+            // Likewise its decision records.
+            if !crate::decisions::has_mission(dir, r.trial, r.case) {
                 continue;
             }
             if done.insert(key, r).is_some() {

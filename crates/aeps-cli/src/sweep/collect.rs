@@ -10,9 +10,9 @@ use std::path::Path;
 
 /// The metrics of the sweep table and CSV, with their short names.
 pub const TABLE_METRICS: [(&str, &str); 7] = [
-    ("safety", "safety_min_m"),
-    ("dynamic safety", "safety_dynamic_m"),
-    ("complexity", "curvature_mean_per_m"),
+    ("safety", "safety_success_m"),
+    ("moving safety", "safety_moving_success_m"),
+    ("complexity", "curvature_var"),
     ("agility", "agility"),
     ("power peak", "power_peak_w"),
     ("duration", "duration_s"),
@@ -106,10 +106,10 @@ pub fn sweep_csv(m: &Manifest, summaries: &[Summary]) -> String {
 #[must_use]
 pub fn sweep_text(m: &Manifest, summaries: &[Summary], dir: &Path) -> String {
     let shown = [
-        "safety_min_m",
-        "curvature_mean_per_m",
+        "safety_success_m",
+        "curvature_var",
         "agility",
-        "duration_s",
+        "duration_success_s",
     ];
     let mut head: Vec<String> = vec!["#".into()];
     head.extend(m.sets.iter().map(|s| s.field.clone()));

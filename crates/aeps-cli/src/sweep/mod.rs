@@ -43,7 +43,7 @@ pub use slurm::{
 use crate::run::{RunOptions, run};
 use crate::run_folder::{is_empty_or_missing, write_atomic};
 use crate::summary::Summary;
-use aeps_sim::mission::Ablation;
+use aeps_sim::mission::Case;
 use aeps_sim::scenario::load_scenario;
 use anyhow::{Context, Result, anyhow, bail};
 use serde::{Deserialize, Serialize};
@@ -119,8 +119,8 @@ pub struct SweepOptions {
     pub out: Option<PathBuf>,
     /// Worker threads of each run.
     pub threads: usize,
-    /// AEPS ablation.
-    pub ablation: Ablation,
+    /// Cases each variant flies (an `--ablation` already in place of `aeps`).
+    pub cases: Vec<Case>,
     /// Write MCAP logs.
     pub mcap: bool,
     /// Learned predictor (None: physics), as `run` takes it.
@@ -156,10 +156,8 @@ pub fn run_args(opts: &SweepOptions) -> Result<Vec<String>> {
         None => a.extend(["--predictor".to_string(), "physics".to_string()]),
         Some(m) => a.extend(["--model".to_string(), path_str(m, "model path")?]),
     }
-    if opts.ablation != Ablation::None {
-        let name = opts.ablation.name().to_string();
-        a.extend(["--ablation".to_string(), name]);
-    }
+    let names: Vec<&str> = opts.cases.iter().map(|c| c.name()).collect();
+    a.extend(["--case".to_string(), names.join(",")]);
     if !opts.mcap {
         a.push("--no-mcap".to_string());
     }
@@ -252,7 +250,7 @@ pub fn run_local(p: &Prepared, opts: &SweepOptions) -> Result<LocalOutcome> {
         let ro = RunOptions {
             trials: opts.trials,
             threads: opts.threads,
-            ablation: opts.ablation,
+            cases: opts.cases.clone(),
             mcap: opts.mcap,
             force: opts.force,
             progress: opts.progress,

@@ -20,18 +20,21 @@
 //! ([`crate::seeds`]), never from a thread or from how many draws came before, so the
 //! normal and the AEPS case of a trial fly the same world and meet the same gusts.
 
+mod decisions;
 mod result;
 mod spec;
 mod tally;
 
+pub use crate::plan::{Ablation, Case, Variant};
+pub use decisions::DecisionRecord;
 pub use result::{MissionResult, Outcome};
-pub use spec::{Ablation, MissionSpec};
+pub use spec::MissionSpec;
 pub use tally::{MissionEvent, Tally};
 
 use crate::Error;
 use crate::fly::FlightStep;
 use crate::fly::uav::UavModel;
-use crate::plan::{Case, Plan, PlanInput, PlanKind, Planner};
+use crate::plan::{Plan, PlanInput, PlanKind, Planner};
 use crate::seeds::Stream;
 use crate::sense::perception::Perception;
 use crate::sense::tracker::TrackerConfig;
@@ -47,6 +50,7 @@ use aeps_core::metrics::{ComplexityAccumulator, MissionMetrics, PowerAccumulator
 use aeps_core::predictor::{OraclePredictor, PhysicsPredictor, PowerPredictor};
 use aeps_core::propulsion::AnyPowerModel;
 use aeps_core::wind::{TurbulentWind, WindField};
+use decisions::{AtDecision, DecisionLog};
 
 /// A case's energy-management strategy.
 enum Strategy {
@@ -55,20 +59,20 @@ enum Strategy {
 }
 
 impl Strategy {
-    fn for_spec(spec: &MissionSpec<'_>) -> Self {
-        let ems = &spec.scenario.ems;
-        match spec.case {
-            Case::Normal => Strategy::Rule(RuleBasedStrategy::new(ems.rule_based)),
-            Case::Aeps => {
-                let mut c: PredictiveConfig = ems.predictive;
-                match spec.ablation {
-                    Ablation::NoPrecharge => c.precharge = false,
-                    Ablation::NoReserve => c.reserve_sigma = 0.0,
-                    _ => {}
-                }
-                Strategy::Predictive(PredictiveStrategy::new(c))
-            }
+    fn for_case(case: Case, ems: &crate::scenario::EmsConfig) -> Self {
+        if !case.predicts() {
+            return Strategy::Rule(RuleBasedStrategy::new(ems.rule_based));
         }
+        let mut c: PredictiveConfig = ems.predictive;
+        match case {
+            Case::Aeps(Variant::NoPrecharge) => c.precharge = false,
+            Case::Aeps(Variant::NoReserve) => {
+                c.reserve_sigma = 0.0;
+                c.reserve_j = 0.0;
+            }
+            _ => {}
+        }
+        Strategy::Predictive(PredictiveStrategy::new(c))
     }
     fn get(&mut self) -> &mut dyn EnergyStrategy {
         match self {
@@ -78,20 +82,20 @@ impl Strategy {
     }
 }
 
-/// The AEPS case's predictor: the learned one handed in, else physics, or the oracle
-/// and physics ablations.
+/// A predicting case's predictor: the learned one handed in (else physics), the
+/// physics one for `aeps:physics`, the oracle for `oracle`.
 struct Predictors<'a> {
     physics: PhysicsPredictor<AnyPowerModel>,
     oracle: OraclePredictor<AnyPowerModel, TurbulentWind>,
     learned: Option<&'a dyn PowerPredictor>,
-    ablation: Ablation,
+    case: Case,
 }
 
 impl Predictors<'_> {
     fn get(&self) -> &dyn PowerPredictor {
-        match (self.ablation, self.learned) {
-            (Ablation::Oracle, _) => &self.oracle,
-            (Ablation::PhysicsPredictor, _) | (_, None) => &self.physics,
+        match (self.case, self.learned) {
+            (Case::Oracle, _) => &self.oracle,
+            (Case::Aeps(Variant::Physics), _) | (_, None) => &self.physics,
             (_, Some(p)) => p,
         }
     }
@@ -157,6 +161,7 @@ pub struct Mission<'a> {
     dynamic: Vec<ObstacleState>,
     measures: Measures,
     tally: Tally,
+    decisions: DecisionLog,
     /// Steps begun (the next step's index).
     step: u64,
     /// Steps whose world step completed.
@@ -205,11 +210,12 @@ impl<'a> Mission<'a> {
         let wind = TurbulentWind::new(&sc.wind, seeds.stage(Stream::Wind))?;
         let bus = PowerBus::new(&sc.power)?;
         let budget = *sc.budget();
+        let physics = PhysicsPredictor::new(*uav.model());
         let predictors = Predictors {
-            physics: PhysicsPredictor::new(*uav.model()),
-            oracle: OraclePredictor::new(*uav.model(), wind),
+            physics,
+            oracle: OraclePredictor::with_error_of(*uav.model(), wind, &physics),
             learned: spec.predictor,
-            ablation: spec.ablation,
+            case: spec.case,
         };
         let planner = Planner::new(
             sc.planner,
@@ -230,7 +236,7 @@ impl<'a> Mission<'a> {
             rates: Rates::of(sc),
             budget,
             hull_radius_m: v3(sc.airframe.half_extents_m()).norm(),
-            strategy: Strategy::for_spec(&spec),
+            strategy: Strategy::for_case(spec.case, &sc.ems),
             measures: Measures {
                 complexity: ComplexityAccumulator::new(sc.metrics.complexity),
                 power: PowerAccumulator::default(),
@@ -253,6 +259,7 @@ impl<'a> Mission<'a> {
             times: Vec::new(),
             dynamic: Vec::new(),
             tally: Tally::default(),
+            decisions: DecisionLog::default(),
             step: 0,
             steps_done: 0,
             t_s: 0.0,
@@ -372,6 +379,7 @@ impl<'a> Mission<'a> {
         if self.plan.is_none() || step.is_multiple_of(self.rates.replan) || new_threat {
             self.replan(obs, t, p, v);
         }
+        let capacitor_before_j = self.bus.capacitor().energy_j();
         let Some(flight) = self.fly(t, p, v, w) else {
             // No plan to fly (cannot happen after a replan): the mission stops here.
             self.end = Some((Outcome::Timeout, String::new()));
@@ -399,7 +407,7 @@ impl<'a> Mission<'a> {
         }
         self.world.step(t, dt)?;
         self.steps_done = step + 1;
-        self.measure(obs, t, &flight)
+        self.measure(obs, t, &flight, capacitor_before_j)
     }
 
     /// The sensing stage, at the lidar rate: returns whether a new threat appeared.
@@ -448,7 +456,7 @@ impl<'a> Mission<'a> {
             bus: st,
             hull_radius_m: self.hull_radius_m,
         };
-        let use_predictor = self.spec.case == Case::Aeps;
+        let use_predictor = self.spec.case.predicts();
         let pred = use_predictor.then(|| self.predictors.get());
         let plan = self.planner.plan(&input, pred, self.strategy.get());
         // Contract: the plan is dynamically feasible for the acceleration its mode
@@ -486,6 +494,27 @@ impl<'a> Mission<'a> {
                     estimates: &plan.predicted,
                 },
             );
+        }
+        let track_position = plan
+            .threat
+            .and_then(|id| self.perception.tracks().iter().find(|tr| tr.id == id))
+            .map(|tr| tr.position);
+        self.decisions.adopted(
+            &plan,
+            &AtDecision {
+                world: &self.world,
+                model: self.uav.model(),
+                p_max_w: self.budget.p_max_w,
+                capacitor_energy_j: st.capacitor_energy_j,
+                track_position,
+                first_tracked_s: plan
+                    .threat
+                    .and_then(|id| self.perception.first_seen_s(id))
+                    .unwrap_or(f64::NAN),
+            },
+        );
+        if let Some(d) = &plan.decision {
+            obs.on_decision(t, d, plan.kind, &plan.mode);
         }
         obs.on_plan(t, &plan.knots, plan.kind.name());
         self.plan = Some(plan);
@@ -576,6 +605,7 @@ impl<'a> Mission<'a> {
         obs: &mut dyn TelemetryObserver,
         t: f64,
         flight: &FlightStep,
+        capacitor_before_j: f64,
     ) -> Result<Option<Outcome>, Error> {
         let dt = self.rates.dt_s;
         let released: Vec<(u32, f64)> = self
@@ -595,6 +625,13 @@ impl<'a> Mission<'a> {
         let v1 = v3(self.world.uav_velocity(h)?);
         let c = self.world.clearance(h)?;
         let contact = self.world.uav_in_contact(h)?;
+        self.decisions.flown(
+            flight.power.load_w,
+            capacitor_before_j,
+            c.min_m,
+            self.budget.p_max_w,
+        );
+        self.decisions.observe(&self.world, p1.to_array(), t + dt);
         let m = &mut self.measures;
         m.complexity.push(p1, v1.norm());
         for (s, cur) in m.safety.iter_mut().zip(c.per_class) {
@@ -714,6 +751,12 @@ impl<'a> Mission<'a> {
             } else {
                 f64::NAN
             },
+            predictor_errors: tally.predictor_errors,
+            smoother_problem_errors: tally.smoother_problem_errors,
+            threat_replans: tally.threat_replans,
+            energy_gate_bound: tally.energy_gate_bound,
+            precharge_changed_choice: tally.precharge_changed_choice,
+            decisions: self.decisions.finish(),
         }
     }
 }

@@ -133,6 +133,29 @@ pub struct MissionResult {
     /// Mean absolute error of the plan's predicted power against the flown power (W).
     #[serde(deserialize_with = "f64_or_nan")]
     pub predictor_mae_w: f64,
+    /// Predictions that failed (a candidate whose prediction fails is rejected by the
+    /// gate; a plan whose prediction fails carries none).
+    #[serde(default)]
+    pub predictor_errors: u32,
+    /// Avoidance QPs that could not be built from the plan (the geometric plan was
+    /// flown, as after a failed solve; they also count in `smoother_failed`).
+    #[serde(default)]
+    pub smoother_problem_errors: u32,
+    /// Replans for a threat (each a decision record).
+    #[serde(default)]
+    pub threat_replans: u32,
+    /// Threat replans whose energy test rejected a candidate that passed margin,
+    /// curvature and peak (the energy gate bound).
+    #[serde(default)]
+    pub energy_gate_bound: u32,
+    /// Threat replans at which the gate, with the no-pre-charge projection at the
+    /// same state, would have chosen another mode.
+    #[serde(default)]
+    pub precharge_changed_choice: u32,
+    /// Every threat replan's decision (written to decisions.csv and candidates.csv,
+    /// not to trials.csv).
+    #[serde(skip)]
+    pub decisions: Vec<crate::mission::DecisionRecord>,
 }
 
 /// Deserialize an `f64` written as `null` (serde_json's NaN) back to NaN.

@@ -175,6 +175,16 @@ pub struct Tally {
     pub prediction_error_sum_w: f64,
     /// Steps with a prediction.
     pub predicted_steps: u32,
+    /// Failed predictions.
+    pub predictor_errors: u32,
+    /// Avoidance QPs that could not be built.
+    pub smoother_problem_errors: u32,
+    /// Replans for a threat.
+    pub threat_replans: u32,
+    /// Threat replans where the energy gate bound.
+    pub energy_gate_bound: u32,
+    /// Threat replans where pre-charge changed the choice.
+    pub precharge_changed_choice: u32,
 }
 
 impl Tally {
@@ -190,6 +200,13 @@ impl Tally {
             } => {
                 self.replans += 1;
                 self.smoother_fallbacks += u32::from(plan.smoother_fell_back);
+                self.predictor_errors += plan.predictor_errors;
+                self.smoother_problem_errors += plan.smoother_problem_errors;
+                if let Some(d) = &plan.decision {
+                    self.threat_replans += 1;
+                    self.energy_gate_bound += u32::from(d.energy_gate_bound());
+                    self.precharge_changed_choice += u32::from(d.precharge_changed_choice());
+                }
                 if plan.smoother == Some(SmootherStatus::Solved) {
                     self.smoother_solved += 1;
                 }

@@ -24,17 +24,21 @@ use aeps_core::ems::{EnergyStrategy, ProfileView};
 use aeps_core::power_motion::PowerMotion;
 use aeps_core::predictor::{Knot, PowerEstimate, PowerPredictor};
 use aeps_core::propulsion::{AnyPowerModel, FlightState};
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 
 mod avoidance;
+mod case;
 mod config;
+mod decision;
 mod govern;
 pub mod smoother;
 mod threats;
 pub mod trajectory;
 
 pub use avoidance::avoidance_problem;
+pub use case::{Ablation, AccelSource, Behaviour, Case, Variant};
 pub use config::{AepsModesConfig, NormalModeConfig, PlannerConfig};
+pub use decision::{Candidate, Decision, PowerCheck};
 pub use govern::{GOVERNOR_OMEGA, GOVERNOR_SUBSTEPS, accel_excess, govern};
 
 use crate::Error;
@@ -73,7 +77,8 @@ pub enum PlanKind {
     Patrol,
     /// Avoiding a threat with the chosen mode.
     Avoid,
-    /// The AEPS case found no covered aggressive mode and fell back to the normal one.
+    /// A mode-table case found no candidate that passed its tests and fell back to
+    /// the fixed normal mode.
     AvoidFallback,
     /// Neither the QP smoother nor the geometric avoidance gave a plan predicted to
     /// keep clear of the threat: brake at the mode's acceleration limit and climb
@@ -114,29 +119,16 @@ pub struct Plan {
     /// Outcome of the QP smoother on this plan (None: not smoothed, a patrol plan).
     pub smoother: Option<SmootherStatus>,
     /// The smoother's structured solver did not converge (or did not take the
-    /// problem) and Clarabel solved it instead (see [`crate::smoother`]).
+    /// problem) and Clarabel solved it instead (see [`crate::plan::smoother`]).
     pub smoother_fell_back: bool,
-}
-
-/// Which case a planner plans for.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Case {
-    /// Power-unaware, fixed mode, rule-based EMS.
-    Normal,
-    /// Predictor + predictive EMS + power-aware mode choice.
-    Aeps,
-}
-
-impl Case {
-    /// Lowercase name.
-    #[must_use]
-    pub fn name(self) -> &'static str {
-        match self {
-            Case::Normal => "normal",
-            Case::Aeps => "aeps",
-        }
-    }
+    /// What was weighed, for a threat replan (None for a patrol plan).
+    pub decision: Option<Decision>,
+    /// Predictions that failed during this replan (a candidate whose prediction
+    /// fails is rejected; a plan whose prediction fails carries none).
+    pub predictor_errors: u32,
+    /// Avoidance QPs that could not be built from the plan (the geometric plan is
+    /// flown, as for a failed solve).
+    pub smoother_problem_errors: u32,
 }
 
 /// Everything a replan needs from the mission.
@@ -166,6 +158,7 @@ pub struct PlanInput<'a> {
 pub struct Planner {
     cfg: PlannerConfig,
     case: Case,
+    behaviour: Behaviour,
     route: PatrolRoute,
     model: AnyPowerModel,
     budget: PowerBudget,
@@ -177,6 +170,8 @@ pub struct Planner {
     offset: f64,
     side: Vec3,
     smoother: Smoother,
+    /// Prediction and QP-construction failures of the replan in progress.
+    errors: (u32, u32),
 }
 
 /// A reference state along the plan: arc length, lateral offset and their rates.
@@ -242,6 +237,7 @@ impl Planner {
         Ok(Planner {
             cfg,
             case,
+            behaviour: case.behaviour(),
             route,
             model,
             budget: *budget,
@@ -253,6 +249,7 @@ impl Planner {
             offset: 0.0,
             side: Vec3::Y,
             smoother,
+            errors: (0, 0),
         })
     }
 
@@ -286,6 +283,7 @@ impl Planner {
         let Ok(problem) =
             avoidance_problem(smoother.config(), &knots, mode, track, t0, hull, max_speed)
         else {
+            self.errors.1 += 1;
             return (knots, Some(SmootherStatus::NumericalError), false);
         };
         let sol = smoother.solve(&problem);
@@ -338,6 +336,7 @@ impl Planner {
         speed: f64,
         accel: f64,
         lat: Option<&Lateral>,
+        away: Vec3,
     ) -> Vec<Knot> {
         let n = self.cfg.horizon_knots as usize;
         let dt = self.cfg.knot_dt_s;
@@ -353,7 +352,7 @@ impl Planner {
             let tan = Vec3::from_array(tan);
             let side = Vec3::new(-tan.y, tan.x, 0.0);
             let off = lat.map_or_else(|| self.offset_decay(t - inp.t_s), |l| l.at(t));
-            let mut q = Vec3::from_array(p) + side * (off * self.side.dot(side).signum());
+            let mut q = Vec3::from_array(p) + side * (off * away.dot(side).signum());
             q.z = self.altitude_m;
             if k == 0 {
                 q = inp.position;
@@ -454,25 +453,57 @@ impl Planner {
         predictor: Option<&dyn PowerPredictor>,
         strategy: &S,
     ) -> Plan {
-        let nominal = self.build(inp, self.cfg.cruise_speed_mps, self.a_normal, None);
-        let Some((track, ttc)) = self.earliest_threat(inp, &nominal) else {
-            return self.patrol(nominal, predictor);
+        self.errors = (0, 0);
+        let nominal = self.build(
+            inp,
+            self.cfg.cruise_speed_mps,
+            self.a_normal,
+            None,
+            self.side,
+        );
+        let threat = if self.behaviour.avoids {
+            self.earliest_threat(inp, &nominal)
+        } else {
+            None
         };
-        let mut candidates = 0u32;
-        if self.case == Case::Aeps
-            && let Some(plan) = self.aeps_avoidance(
-                inp,
-                &nominal,
-                &track,
-                ttc,
-                predictor,
-                strategy,
-                &mut candidates,
-            )
-        {
-            return plan;
-        }
-        self.fixed_avoidance(inp, &nominal, &track, ttc, predictor, candidates)
+        let mut plan = match threat {
+            None => self.patrol(nominal, predictor),
+            Some((track, ttc)) => {
+                let mut decision = Decision {
+                    t_s: inp.t_s,
+                    track: track.id,
+                    time_to_conflict_s: ttc,
+                    ..Decision::default()
+                };
+                let chosen = if self.behaviour.mode_table {
+                    self.mode_table_avoidance(
+                        inp,
+                        &nominal,
+                        &track,
+                        ttc,
+                        predictor,
+                        strategy,
+                        &mut decision,
+                    )
+                } else {
+                    None
+                };
+                let mut plan = chosen.unwrap_or_else(|| {
+                    self.fixed_avoidance(
+                        inp,
+                        &nominal,
+                        &track,
+                        ttc,
+                        predictor,
+                        decision.candidates.len() as u32,
+                    )
+                });
+                plan.decision = Some(decision);
+                plan
+            }
+        };
+        (plan.predictor_errors, plan.smoother_problem_errors) = self.errors;
+        plan
     }
 
     /// Threats: moving tracks that conflict with the nominal plan, earliest first.
@@ -516,12 +547,36 @@ impl Planner {
             candidates: 0,
             smoother: None,
             smoother_fell_back: false,
+            decision: None,
+            predictor_errors: 0,
+            smoother_problem_errors: 0,
         }
     }
 
-    /// The AEPS case's candidates, most aggressive first: the first whose margin,
-    /// curvature and predicted power are covered, smoothed; None when none is.
-    fn aeps_avoidance<S: EnergyStrategy + ?Sized>(
+    /// The acceleration limit of the mode table's candidates.
+    fn table_accel_limit(&self, inp: &PlanInput<'_>) -> f64 {
+        match self.behaviour.accel {
+            AccelSource::PMax => self.a_normal,
+            AccelSource::WholeBus => self.a_bus,
+            AccelSource::BusAtDecision => {
+                PowerMotion::new(&self.model)
+                    .max_acceleration(
+                        inp.bus.bus_max_w(),
+                        &FlightState::level(self.cfg.cruise_speed_mps),
+                        Vec3::Y,
+                    )
+                    .unwrap_or(0.0)
+                    * (1.0 - self.cfg.aeps.accel_margin)
+            }
+        }
+    }
+
+    /// The mode table's candidates, most aggressive first: the first that passes
+    /// margin, curvature and (power-gated cases) the predicted peak and energy tests,
+    /// smoothed; None when none does. Every candidate evaluated goes on record in
+    /// `decision`, and evaluation goes on past the chosen one until the gate with the
+    /// no-pre-charge projection has chosen too (the counterfactual).
+    fn mode_table_avoidance<S: EnergyStrategy + ?Sized>(
         &mut self,
         inp: &PlanInput<'_>,
         nominal: &[Knot],
@@ -529,60 +584,89 @@ impl Planner {
         ttc: f64,
         predictor: Option<&dyn PowerPredictor>,
         strategy: &S,
-        candidates: &mut u32,
+        decision: &mut Decision,
     ) -> Option<Plan> {
         let a = self.cfg.aeps;
-        for ci in (0..a.clearance_steps).rev() {
+        let accel = self.table_accel_limit(inp);
+        let gate = if self.behaviour.power_gate {
+            predictor
+        } else {
+            None
+        };
+        let mut chosen: Option<(AvoidanceMode, Vec<Knot>, f64, Vec3)> = None;
+        'table: for ci in (0..a.clearance_steps).rev() {
             let c = lerp(a.clearance_min_m, a.clearance_max_m, ci, a.clearance_steps);
             for si in (0..a.speed_steps).rev() {
                 let v = lerp(a.speed_min_mps, a.speed_max_mps, si, a.speed_steps);
-                *candidates += 1;
-                let (lat, side) = self.lateral_for(inp, nominal, track, ttc, c, self.a_bus, v);
-                self.side = side;
-                let knots = self.build(inp, v, self.a_bus, Some(&lat));
-                let mm = threats::min_margin(
+                let (lat, side) = self.lateral_for(inp, nominal, track, ttc, c, accel, v);
+                let knots = self.build(inp, v, accel, Some(&lat), side);
+                let margin_m = threats::min_margin(
                     std::slice::from_ref(track),
                     &knots,
                     inp.t_s,
                     inp.hull_radius_m,
                 );
-                if mm < c * 0.8 {
-                    continue;
-                }
-                if !curvature_ok(&knots, a.mean_curvature_max_per_m) {
-                    continue;
-                }
-                if let Some(pred) = predictor
-                    && !self.covered(inp, pred, strategy, &knots)
-                {
-                    continue;
-                }
-                self.offset = lat.amp;
                 let mode = AvoidanceMode {
                     clearance_m: c,
                     speed_mps: v,
-                    accel_limit_mps2: self.a_bus,
+                    accel_limit_mps2: accel,
                 };
-                let (knots, status, fell_back) =
-                    self.smooth(knots, &mode, track, inp.t_s, inp.hull_radius_m);
-                let predicted = self.predict(predictor, &knots);
-                return Some(Plan {
-                    knots,
-                    kind: PlanKind::Avoid,
+                let mut cand = Candidate {
                     mode,
-                    threat: Some(track.id),
-                    time_to_conflict_s: ttc,
-                    predicted,
-                    candidates: *candidates,
-                    smoother: status,
-                    smoother_fell_back: fell_back,
-                });
+                    margin_m,
+                    margin_ok: margin_m >= c * 0.8,
+                    curvature_ok: false,
+                    power: None,
+                };
+                cand.curvature_ok =
+                    cand.margin_ok && curvature_ok(&knots, a.mean_curvature_max_per_m);
+                if cand.margin_ok
+                    && cand.curvature_ok
+                    && let Some(pred) = gate
+                {
+                    cand.power = Some(self.power_check(inp, pred, strategy, &knots));
+                }
+                let index = decision.candidates.len();
+                decision.candidates.push(cand);
+                if chosen.is_none() && cand.accepted() {
+                    decision.chosen = Some(index);
+                    chosen = Some((mode, knots, lat.amp, side));
+                }
+                if decision.chosen_no_precharge.is_none() && cand.accepted_without_precharge() {
+                    decision.chosen_no_precharge = Some(index);
+                }
+                if chosen.is_some() && (decision.chosen_no_precharge.is_some() || gate.is_none()) {
+                    break 'table;
+                }
             }
         }
-        None
+        if gate.is_none() {
+            decision.chosen_no_precharge = decision.chosen;
+        }
+        let (mode, knots, amp, side) = chosen?;
+        self.side = side;
+        self.offset = amp;
+        let (knots, status, fell_back) =
+            self.smooth(knots, &mode, track, inp.t_s, inp.hull_radius_m);
+        let predicted = self.predict(predictor, &knots);
+        Some(Plan {
+            knots,
+            kind: PlanKind::Avoid,
+            mode,
+            threat: Some(track.id),
+            time_to_conflict_s: ttc,
+            predicted,
+            candidates: decision.candidates.len() as u32,
+            smoother: status,
+            smoother_fell_back: fell_back,
+            decision: None,
+            predictor_errors: 0,
+            smoother_problem_errors: 0,
+        })
     }
 
-    /// The fixed normal mode (the normal case, and AEPS when nothing is covered),
+    /// The fixed normal mode (the normal case, and a mode-table case when no
+    /// candidate passed),
     /// smoothed; the safe stop when the smoother fails and the geometric plan is
     /// predicted to hit.
     fn fixed_avoidance(
@@ -606,10 +690,10 @@ impl Planner {
         );
         self.side = side;
         self.offset = lat.amp;
-        let knots = self.build(inp, mode.speed_mps, mode.accel_limit_mps2, Some(&lat));
+        let knots = self.build(inp, mode.speed_mps, mode.accel_limit_mps2, Some(&lat), side);
         let (mut knots, status, fell_back) =
             self.smooth(knots, &mode, track, inp.t_s, inp.hull_radius_m);
-        let mut kind = if self.case == Case::Aeps {
+        let mut kind = if self.behaviour.mode_table {
             PlanKind::AvoidFallback
         } else {
             PlanKind::Avoid
@@ -651,6 +735,9 @@ impl Planner {
             candidates,
             smoother: status,
             smoother_fell_back: fell_back,
+            decision: None,
+            predictor_errors: 0,
+            smoother_problem_errors: 0,
         }
     }
 
@@ -665,6 +752,7 @@ impl Planner {
                 if p.predict(knots, &mut self.est).is_ok() {
                     self.est.clone()
                 } else {
+                    self.errors.0 += 1;
                     Vec::new()
                 }
             }
@@ -672,37 +760,73 @@ impl Planner {
         }
     }
 
-    /// Does the supply the strategy projects cover the predicted profile?
-    fn covered<S: EnergyStrategy + ?Sized>(
+    /// The power gate on a candidate's predicted profile: the peak (mean plus the
+    /// strategy's reserve sigma) within the bus peak, and the capacitor energy the
+    /// strategy projects at the first predicted deficit covering the deficit and the
+    /// reserve energy; also with the no-pre-charge projection. A failed prediction
+    /// fails both tests.
+    fn power_check<S: EnergyStrategy + ?Sized>(
         &mut self,
         inp: &PlanInput<'_>,
         pred: &dyn PowerPredictor,
         strategy: &S,
         knots: &[Knot],
-    ) -> bool {
+    ) -> PowerCheck {
+        let reserve = strategy.reserve();
         self.est.resize(knots.len(), PowerEstimate::default());
         self.times.clear();
         self.times.extend(knots.iter().map(|k| k.t_s));
         if pred.predict(knots, &mut self.est).is_err() {
-            return false;
+            self.errors.0 += 1;
+            return PowerCheck {
+                peak_mean_w: f64::NAN,
+                peak_w: f64::NAN,
+                deficit_j: f64::NAN,
+                deficit_mean_j: f64::NAN,
+                reserve_sigma: reserve.sigma,
+                reserve_j: reserve.energy_j,
+                lead_s: f64::NAN,
+                projected_j: f64::NAN,
+                projected_no_precharge_j: f64::NAN,
+                peak_ok: false,
+                energy_ok: false,
+                energy_ok_no_precharge: false,
+            };
         }
         let view = ProfileView {
             t_s: &self.times,
             estimates: &self.est,
         };
-        let z = 2.0;
-        if view.peak_w(z) > self.budget.bus_peak_w {
-            return false;
-        }
-        let deficit =
-            view.deficit_energy_j(self.budget.p_max_w, z) / inp.bus.capacitor_efficiency.max(1e-6);
-        if deficit <= 0.0 {
-            return true;
-        }
-        let lead = view
-            .first_deficit_time_s(self.budget.p_max_w, z)
+        let p_max = self.budget.p_max_w;
+        let peak_w = view.peak_w(reserve.sigma);
+        let deficit_j =
+            view.deficit_energy_j(p_max, reserve.sigma) / inp.bus.capacitor_efficiency.max(1e-6);
+        let lead_s = view
+            .first_deficit_time_s(p_max, reserve.sigma)
             .map_or(0.0, |t| (t - inp.t_s).max(0.0));
-        strategy.projected_capacitor_energy_j(&inp.bus, &view, lead) >= deficit
+        let (projected_j, projected_no_precharge_j) = if deficit_j > 0.0 {
+            (
+                strategy.projected_capacitor_energy_j(&inp.bus, &view, lead_s),
+                strategy.projected_without_precharge_j(&inp.bus, &view, lead_s),
+            )
+        } else {
+            (inp.bus.capacitor_energy_j, inp.bus.capacitor_energy_j)
+        };
+        let need = deficit_j + reserve.energy_j;
+        PowerCheck {
+            peak_mean_w: view.peak_w(0.0),
+            peak_w,
+            deficit_j,
+            deficit_mean_j: view.deficit_energy_j(p_max, 0.0),
+            reserve_sigma: reserve.sigma,
+            reserve_j: reserve.energy_j,
+            lead_s,
+            projected_j,
+            projected_no_precharge_j,
+            peak_ok: peak_w <= self.budget.bus_peak_w,
+            energy_ok: deficit_j <= 0.0 || projected_j >= need,
+            energy_ok_no_precharge: deficit_j <= 0.0 || projected_no_precharge_j >= need,
+        }
     }
 
     /// The power model (for the mission's logs).

@@ -47,6 +47,8 @@ pub struct Perception {
     static_speed_mps: f64,
     tracks: Vec<ObstacleTrack>,
     known_moving: Vec<u32>,
+    /// When each track id was first seen (s).
+    first_seen: std::collections::BTreeMap<u32, f64>,
 }
 
 impl Perception {
@@ -70,6 +72,7 @@ impl Perception {
             static_speed_mps,
             tracks: Vec::new(),
             known_moving: Vec::new(),
+            first_seen: std::collections::BTreeMap::new(),
         })
     }
 
@@ -106,6 +109,7 @@ impl Perception {
         self.tracks.clear();
         let mut new_threat = false;
         for tr in self.tracker.tracks() {
+            self.first_seen.entry(tr.id).or_insert(t_s);
             let vel = Vec3::from_array(tr.velocity);
             if tr.hits >= 2 && vel.norm() >= self.static_speed_mps {
                 self.tracks.push(ObstacleTrack {
@@ -121,6 +125,14 @@ impl Perception {
             }
         }
         Ok(new_threat)
+    }
+
+    /// When track `id` was first seen (s), if it ever was.
+    #[must_use]
+    pub fn first_seen_s(&self, id: u64) -> Option<f64> {
+        u32::try_from(id)
+            .ok()
+            .and_then(|id| self.first_seen.get(&id).copied())
     }
 
     /// The moving tracks after the last scan.
