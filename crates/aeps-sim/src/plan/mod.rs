@@ -20,13 +20,14 @@
 
 use aeps_core::Vec3;
 use aeps_core::bus::{BusState, PowerBudget};
-use aeps_core::ems::{EnergyStrategy, ProfileView};
+use aeps_core::ems::EnergyStrategy;
 use aeps_core::power_motion::PowerMotion;
 use aeps_core::predictor::{Knot, PowerEstimate, PowerPredictor};
 use aeps_core::propulsion::{AnyPowerModel, FlightState};
 use serde::Serialize;
 
 mod avoidance;
+mod candidates;
 mod case;
 mod config;
 mod decision;
@@ -553,118 +554,6 @@ impl Planner {
         }
     }
 
-    /// The acceleration limit of the mode table's candidates.
-    fn table_accel_limit(&self, inp: &PlanInput<'_>) -> f64 {
-        match self.behaviour.accel {
-            AccelSource::PMax => self.a_normal,
-            AccelSource::WholeBus => self.a_bus,
-            AccelSource::BusAtDecision => {
-                PowerMotion::new(&self.model)
-                    .max_acceleration(
-                        inp.bus.bus_max_w(),
-                        &FlightState::level(self.cfg.cruise_speed_mps),
-                        Vec3::Y,
-                    )
-                    .unwrap_or(0.0)
-                    * (1.0 - self.cfg.aeps.accel_margin)
-            }
-        }
-    }
-
-    /// The mode table's candidates, most aggressive first: the first that passes
-    /// margin, curvature and (power-gated cases) the predicted peak and energy tests,
-    /// smoothed; None when none does. Every candidate evaluated goes on record in
-    /// `decision`, and evaluation goes on past the chosen one until the gate with the
-    /// no-pre-charge projection has chosen too (the counterfactual).
-    fn mode_table_avoidance<S: EnergyStrategy + ?Sized>(
-        &mut self,
-        inp: &PlanInput<'_>,
-        nominal: &[Knot],
-        track: &ObstacleTrack,
-        ttc: f64,
-        predictor: Option<&dyn PowerPredictor>,
-        strategy: &S,
-        decision: &mut Decision,
-    ) -> Option<Plan> {
-        let a = self.cfg.aeps;
-        let accel = self.table_accel_limit(inp);
-        let gate = if self.behaviour.power_gate {
-            predictor
-        } else {
-            None
-        };
-        let mut chosen: Option<(AvoidanceMode, Vec<Knot>, f64, Vec3)> = None;
-        'table: for ci in (0..a.clearance_steps).rev() {
-            let c = lerp(a.clearance_min_m, a.clearance_max_m, ci, a.clearance_steps);
-            for si in (0..a.speed_steps).rev() {
-                let v = lerp(a.speed_min_mps, a.speed_max_mps, si, a.speed_steps);
-                let (lat, side) = self.lateral_for(inp, nominal, track, ttc, c, accel, v);
-                let knots = self.build(inp, v, accel, Some(&lat), side);
-                let margin_m = threats::min_margin(
-                    std::slice::from_ref(track),
-                    &knots,
-                    inp.t_s,
-                    inp.hull_radius_m,
-                );
-                let mode = AvoidanceMode {
-                    clearance_m: c,
-                    speed_mps: v,
-                    accel_limit_mps2: accel,
-                };
-                let mut cand = Candidate {
-                    mode,
-                    margin_m,
-                    margin_ok: margin_m >= c * 0.8,
-                    curvature_ok: false,
-                    power: None,
-                };
-                cand.curvature_ok =
-                    cand.margin_ok && curvature_ok(&knots, a.mean_curvature_max_per_m);
-                if cand.margin_ok
-                    && cand.curvature_ok
-                    && let Some(pred) = gate
-                {
-                    cand.power = Some(self.power_check(inp, pred, strategy, &knots));
-                }
-                let index = decision.candidates.len();
-                decision.candidates.push(cand);
-                if chosen.is_none() && cand.accepted() {
-                    decision.chosen = Some(index);
-                    chosen = Some((mode, knots, lat.amp, side));
-                }
-                if decision.chosen_no_precharge.is_none() && cand.accepted_without_precharge() {
-                    decision.chosen_no_precharge = Some(index);
-                }
-                if chosen.is_some() && (decision.chosen_no_precharge.is_some() || gate.is_none()) {
-                    break 'table;
-                }
-            }
-        }
-        if gate.is_none() {
-            decision.chosen_no_precharge = decision.chosen;
-        }
-        let (mode, knots, amp, side) = chosen?;
-        self.side = side;
-        self.offset = amp;
-        let (knots, status, fell_back) =
-            self.smooth(knots, &mode, track, inp.t_s, inp.hull_radius_m);
-        let predicted = self.predict(predictor, &knots);
-        Some(Plan {
-            knots,
-            kind: PlanKind::Avoid,
-            mode,
-            threat: Some(track.id),
-            time_to_conflict_s: ttc,
-            predicted,
-            candidates: decision.candidates.len() as u32,
-            smoother: status,
-            smoother_fell_back: fell_back,
-            decision: None,
-            predictor_errors: 0,
-            smoother_problem_errors: 0,
-        })
-    }
-
     /// The fixed normal mode (the normal case, and a mode-table case when no
     /// candidate passed),
     /// smoothed; the safe stop when the smoother fails and the geometric plan is
@@ -757,75 +646,6 @@ impl Planner {
                 }
             }
             None => Vec::new(),
-        }
-    }
-
-    /// The power gate on a candidate's predicted profile: the peak (mean plus the
-    /// strategy's reserve sigma) within the bus peak, and the capacitor energy the
-    /// strategy projects at the first predicted deficit covering the deficit and the
-    /// reserve energy; also with the no-pre-charge projection. A failed prediction
-    /// fails both tests.
-    fn power_check<S: EnergyStrategy + ?Sized>(
-        &mut self,
-        inp: &PlanInput<'_>,
-        pred: &dyn PowerPredictor,
-        strategy: &S,
-        knots: &[Knot],
-    ) -> PowerCheck {
-        let reserve = strategy.reserve();
-        self.est.resize(knots.len(), PowerEstimate::default());
-        self.times.clear();
-        self.times.extend(knots.iter().map(|k| k.t_s));
-        if pred.predict(knots, &mut self.est).is_err() {
-            self.errors.0 += 1;
-            return PowerCheck {
-                peak_mean_w: f64::NAN,
-                peak_w: f64::NAN,
-                deficit_j: f64::NAN,
-                deficit_mean_j: f64::NAN,
-                reserve_sigma: reserve.sigma,
-                reserve_j: reserve.energy_j,
-                lead_s: f64::NAN,
-                projected_j: f64::NAN,
-                projected_no_precharge_j: f64::NAN,
-                peak_ok: false,
-                energy_ok: false,
-                energy_ok_no_precharge: false,
-            };
-        }
-        let view = ProfileView {
-            t_s: &self.times,
-            estimates: &self.est,
-        };
-        let p_max = self.budget.p_max_w;
-        let peak_w = view.peak_w(reserve.sigma);
-        let deficit_j =
-            view.deficit_energy_j(p_max, reserve.sigma) / inp.bus.capacitor_efficiency.max(1e-6);
-        let lead_s = view
-            .first_deficit_time_s(p_max, reserve.sigma)
-            .map_or(0.0, |t| (t - inp.t_s).max(0.0));
-        let (projected_j, projected_no_precharge_j) = if deficit_j > 0.0 {
-            (
-                strategy.projected_capacitor_energy_j(&inp.bus, &view, lead_s),
-                strategy.projected_without_precharge_j(&inp.bus, &view, lead_s),
-            )
-        } else {
-            (inp.bus.capacitor_energy_j, inp.bus.capacitor_energy_j)
-        };
-        let need = deficit_j + reserve.energy_j;
-        PowerCheck {
-            peak_mean_w: view.peak_w(0.0),
-            peak_w,
-            deficit_j,
-            deficit_mean_j: view.deficit_energy_j(p_max, 0.0),
-            reserve_sigma: reserve.sigma,
-            reserve_j: reserve.energy_j,
-            lead_s,
-            projected_j,
-            projected_no_precharge_j,
-            peak_ok: peak_w <= self.budget.bus_peak_w,
-            energy_ok: deficit_j <= 0.0 || projected_j >= need,
-            energy_ok_no_precharge: deficit_j <= 0.0 || projected_no_precharge_j >= need,
         }
     }
 
