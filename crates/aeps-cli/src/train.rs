@@ -6,6 +6,7 @@ use aeps_nn::{
     BnnTrainConfig, Dataset, GnnTrainConfig, Label, SplitConfig, comparison_table, evaluate,
     paper_comparison, train_bnn_with_validation, train_gnn_with_validation,
 };
+use aeps_nn::{Reliability, reliability::reliability};
 use aeps_sim::scenario::Scenario;
 use anyhow::{Context, Result};
 use std::path::Path;
@@ -68,8 +69,16 @@ pub fn train(
         command: opts.command.clone(),
         commit: SOURCE_COMMIT.to_string(),
     };
-    let bnn = bnn.with_provenance(provenance.clone());
-    let gnn = gnn.with_provenance(provenance);
+    // The diagrams measure the intervals on validation and held-out test data; nothing
+    // is fitted to them.
+    let rel_seed = opts.seed ^ RELIABILITY_SEED;
+    let brel = reliability(&bnn, &split.validation, &split.test, rel_seed)?;
+    let grel = reliability(&gnn, &split.validation, &split.test, rel_seed)?;
+    let rel_lines = reliability_lines(&[("bnn", &brel), ("gnn", &grel)]);
+    let bnn = bnn
+        .with_provenance(provenance.clone())
+        .with_reliability(brel);
+    let gnn = gnn.with_provenance(provenance).with_reliability(grel);
     bnn.save(out)
         .with_context(|| format!("saving {}", out.display()))?;
     gnn.save(gnn_out)
@@ -106,12 +115,40 @@ pub fn train(
         ("physics", ep),
     ]));
     r.push_str(&format!("\n{}\n", paper_comparison(&eb, &eg)));
+    r.push_str(&rel_lines);
     r.push_str(&format!(
         "models: {} (bnn), {} (gnn)\n",
         out.display(),
         gnn_out.display()
     ));
     Ok(r)
+}
+
+/// Mixed into `--seed` for the reliability diagrams' bootstrap.
+const RELIABILITY_SEED: u64 = 0x7265_6c69_6162_6c65;
+
+/// The reliability lines of `train`'s report: per model and split, the observed share
+/// at the 50, 90 and 95 % levels and the mean gap to the diagonal.
+fn reliability_lines(models: &[(&str, &Reliability)]) -> String {
+    let mut r = String::from(
+        "reliability (share of flown power inside the predicted 50 / 90 / 95 % intervals; mean |observed - nominal| over 11 levels):\n",
+    );
+    for (name, rel) in models {
+        for c in &rel.curves {
+            let at = |l: f64| c.at(&rel.levels, l).map_or(f64::NAN, |x| 100.0 * x);
+            r.push_str(&format!(
+                "  {name} {:<10} {:>5.1} / {:>5.1} / {:>5.1} %, gap {:.1} pp ({} knots, {} plans)\n",
+                c.split,
+                at(0.5),
+                at(0.9),
+                at(0.95),
+                100.0 * c.mean_gap(&rel.levels),
+                c.knots,
+                c.plans
+            ));
+        }
+    }
+    r
 }
 
 /// Options of the predictor study (`aeps-cli train --study`).

@@ -44,6 +44,7 @@ use crate::dataset::{Dataset, Label};
 use crate::kernel::{DenseLayer, KernelOp, LANES, Lane, LaneKernel, MAX_WIDTH, dispatch};
 use crate::layout::ParamLayout;
 use crate::model_file::{self, ModelKind, ModelMeta, NamedTensor, Provenance, StoredModel};
+use crate::reliability::Reliability;
 use crate::rng::{Stream, rng_for, std_normal};
 use crate::training::{
     self, LOG_VAR_MAX, LOG_VAR_MIN, Schedule, TrainConfig, TrainReport, Trainable, Trainee,
@@ -535,6 +536,19 @@ impl BnnPredictor {
         self
     }
 
+    /// Its reliability diagrams, when recorded ([`crate::reliability`]).
+    #[must_use]
+    pub fn reliability(&self) -> Option<&Reliability> {
+        self.meta.reliability.as_ref()
+    }
+
+    /// The same model recording its reliability diagrams (saved with it).
+    #[must_use]
+    pub fn with_reliability(mut self, reliability: Reliability) -> Self {
+        self.meta.reliability = Some(reliability);
+        self
+    }
+
     /// SHA-256 (hex) of the posterior parameters' bytes: equal digests mean
     /// bit-identical weights.
     #[must_use]
@@ -771,6 +785,7 @@ mod tests {
             normalization: norm,
             dataset_hash: String::new(),
             provenance: None,
+            reliability: None,
         };
         let p = BnnPredictor::from_parts(meta, (mu, rho)).unwrap();
         let features: Vec<KnotFeatures> = (0..21)

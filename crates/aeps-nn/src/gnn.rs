@@ -45,6 +45,7 @@ use crate::kernel::{DenseLayer, KernelOp, LANES, Lane, LaneKernel, MAX_WIDTH, di
 use crate::layout::ParamLayout;
 use crate::model_file::{self, ModelKind, ModelMeta, NamedTensor, Provenance, StoredModel};
 use crate::normalization::Normalization;
+use crate::reliability::Reliability;
 use crate::rng::{Stream, rng_for};
 use crate::training::{
     self, LOG_VAR_MAX, LOG_VAR_MIN, Schedule, TrainConfig, TrainReport, Trainable, Trainee,
@@ -582,6 +583,19 @@ impl GnnPredictor {
         self
     }
 
+    /// Its reliability diagrams, when recorded ([`crate::reliability`]).
+    #[must_use]
+    pub fn reliability(&self) -> Option<&Reliability> {
+        self.meta.reliability.as_ref()
+    }
+
+    /// The same model recording its reliability diagrams (saved with it).
+    #[must_use]
+    pub fn with_reliability(mut self, reliability: Reliability) -> Self {
+        self.meta.reliability = Some(reliability);
+        self
+    }
+
     /// SHA-256 (hex) of the weights' bytes: equal digests mean bit-identical weights.
     #[must_use]
     pub fn weights_sha256(&self) -> String {
@@ -788,6 +802,7 @@ mod tests {
             normalization: norm,
             dataset_hash: String::new(),
             provenance: None,
+            reliability: None,
         };
         let p = GnnPredictor::from_parts(meta, w.clone()).unwrap();
         let graphs: Vec<Graph> = [5usize, 1, 7]

@@ -14,6 +14,9 @@
 //! - [`gnn`]: a GraphSAGE-like network over the trajectory's chain of waypoints.
 //! - [`model_file`]: one versioned JSON file per model.
 //! - [`eval`]: MAE, RMSE, max error, NLL and 95 % coverage against the simulated power.
+//! - [`study`]: the predictor study's per-plan sums, deficits and bootstrap intervals.
+//! - [`reliability`]: reliability diagrams of the predicted intervals (stored in model
+//!   files by `aeps-cli train`, drawn by `aeps-cli report`).
 //!
 //! Determinism: every random draw takes a ChaCha stream derived from the config's
 //! seed (never burn's global RNG); burn is built without its `rayon` feature and
@@ -59,6 +62,7 @@ mod kernel;
 mod layout;
 pub mod model_file;
 mod normalization;
+pub mod reliability;
 mod rng;
 pub mod study;
 pub mod synthetic;
@@ -72,6 +76,9 @@ pub use eval::{
     evaluate_stored_physics, paper_comparison,
 };
 pub use gnn::{GnnPredictor, GnnTrainConfig, train_gnn, train_gnn_with_validation};
-pub use model_file::{ModelKind, Provenance, load_predictor, model_kind, read_provenance};
+pub use model_file::{
+    ModelKind, Provenance, load_predictor, model_kind, read_provenance, read_reliability,
+};
+pub use reliability::{Reliability, ReliabilityCurve};
 pub use synthetic::SyntheticConfig;
 pub use training::TrainReport;

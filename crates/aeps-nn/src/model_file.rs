@@ -1,6 +1,6 @@
 //! One versioned file per trained model.
 //!
-//! # Format (version 2)
+//! # Format (version 3)
 //!
 //! A single JSON object (UTF-8, compact, one trailing newline) with these fields, in
 //! this order, and no others:
@@ -14,6 +14,7 @@
 //! | `feature_names` | array of strings | `aeps_core::predictor::FEATURE_NAMES` at training |
 //! | `dataset_hash` | string | SHA-256 of the canonical CSV of the training dataset |
 //! | `provenance` | object, optional | [`Provenance`]: the planner version of the plans trained on, the command that rebuilds the model, the source commit; absent in version 1 files and in models not made by `aeps-cli train` |
+//! | `reliability` | object, optional | [`Reliability`]: the reliability diagrams of the model's intervals on its validation and held-out test splits, with plan-level bootstrap intervals; absent in version 1 and 2 files and in models not made by `aeps-cli train` |
 //! | `config` | object | [`crate::BnnTrainConfig`] or [`crate::GnnTrainConfig`] (seed included) |
 //! | `normalization` | object | `input_mean`, `input_std` (one per model input), `target_mean`, `target_std` (W) |
 //! | `weights_sha256` | string | SHA-256 of the tensors (name, shape, little-endian f32 values) |
@@ -25,7 +26,8 @@
 //! `[n_in][n_out]` and bias per layer, named in [`crate::gnn`]. Monte Carlo weight sets
 //! are not stored: they are redrawn from the config's seed at load, identically.
 //!
-//! Version 1 files (the same without `provenance`) are read, with no provenance.
+//! Version 1 files (the same without `provenance` and `reliability`) and version 2
+//! files (without `reliability`) are read, with none.
 //!
 //! Loading checks, in order: readable, valid JSON (truncation is reported as such),
 //! `format`, `format_version`, `kind`, feature schema (a mismatch names the rebuild
@@ -45,11 +47,12 @@ use sha2::{Digest, Sha256};
 use crate::NnError;
 use crate::dataset::hex;
 use crate::normalization::Normalization;
+use crate::reliability::Reliability;
 
 /// The `format` field of every model file.
 pub const MODEL_FORMAT: &str = "aeps-nn-model";
-/// The model file format version this build writes (it also reads version 1).
-pub const MODEL_FORMAT_VERSION: u32 = 2;
+/// The model file format version this build writes (it also reads versions 1 and 2).
+pub const MODEL_FORMAT_VERSION: u32 = 3;
 
 /// Where a model came from: recorded by `aeps-cli train`, checked by `aeps-cli run`.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -123,6 +126,8 @@ struct FileBody<C> {
     dataset_hash: String,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     provenance: Option<Provenance>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    reliability: Option<Reliability>,
     config: C,
     normalization: Normalization,
     weights_sha256: String,
@@ -141,6 +146,8 @@ pub(crate) struct ModelMeta<C> {
     pub(crate) dataset_hash: String,
     /// Where it came from (`None`: not recorded).
     pub(crate) provenance: Option<Provenance>,
+    /// Its reliability diagrams (`None`: not recorded).
+    pub(crate) reliability: Option<Reliability>,
 }
 
 /// The content of a model file that passed the checks.
@@ -236,6 +243,7 @@ fn write<C: Serialize>(
         feature_names: FEATURE_NAMES.iter().map(|s| s.to_string()).collect(),
         dataset_hash: meta.dataset_hash.clone(),
         provenance: meta.provenance.clone(),
+        reliability: meta.reliability.clone(),
         config: &meta.config,
         normalization: meta.normalization.clone(),
         weights_sha256: tensors_sha256(&tensors),
@@ -313,7 +321,7 @@ fn check_header(
         .get("format_version")
         .and_then(serde_json::Value::as_u64)
         .ok_or_else(|| corrupt("field `format_version` is missing or not an integer".into()))?;
-    if version != u64::from(MODEL_FORMAT_VERSION) && version != 1 {
+    if !(1..=u64::from(MODEL_FORMAT_VERSION)).contains(&version) {
         return Err(NnError::FormatVersion {
             path: path.to_path_buf(),
             found: u32::try_from(version).unwrap_or(u32::MAX),
@@ -393,6 +401,12 @@ fn read<C: DeserializeOwned>(path: &Path, expected: ModelKind) -> Result<Loaded<
             values,
         });
     }
+    if let Some(r) = &body.reliability {
+        r.check().map_err(|detail| NnError::Corrupt {
+            path: path.to_path_buf(),
+            detail,
+        })?;
+    }
     let sum = tensors_sha256(&tensors);
     if sum != body.weights_sha256 {
         return Err(NnError::Corrupt {
@@ -409,6 +423,7 @@ fn read<C: DeserializeOwned>(path: &Path, expected: ModelKind) -> Result<Loaded<
             normalization: body.normalization,
             dataset_hash: body.dataset_hash,
             provenance: body.provenance,
+            reliability: body.reliability,
         },
         tensors,
     })
@@ -462,21 +477,41 @@ fn no_extra_tensors(path: &Path, tensors: &[NamedTensor]) -> Result<(), NnError>
     }
 }
 
-/// The provenance a model file records (after the format, version, kind and feature
-/// schema checks); `None` for a file that records none.
-pub fn read_provenance(path: impl AsRef<Path>) -> Result<Option<Provenance>, NnError> {
-    let path = path.as_ref();
+/// The optional field `field` of a model file, read as `T` (after the format, version,
+/// kind and feature schema checks).
+fn read_optional<T: DeserializeOwned>(path: &Path, field: &str) -> Result<Option<T>, NnError> {
     let value = read_json(path)?;
     check_header(path, &value, None)?;
-    match value.get("provenance") {
+    match value.get(field) {
         None => Ok(None),
         Some(p) => serde_json::from_value(p.clone())
             .map(Some)
             .map_err(|e| NnError::Corrupt {
                 path: path.to_path_buf(),
-                detail: format!("bad provenance: {e}"),
+                detail: format!("bad {field}: {e}"),
             }),
     }
+}
+
+/// The provenance a model file records (after the format, version, kind and feature
+/// schema checks); `None` for a file that records none.
+pub fn read_provenance(path: impl AsRef<Path>) -> Result<Option<Provenance>, NnError> {
+    read_optional(path.as_ref(), "provenance")
+}
+
+/// The reliability diagrams a model file records (after the format, version, kind and
+/// feature schema checks, and the diagrams' own, [`Reliability::check`]); `None` for a
+/// file that records none.
+pub fn read_reliability(path: impl AsRef<Path>) -> Result<Option<Reliability>, NnError> {
+    let path = path.as_ref();
+    let r: Option<Reliability> = read_optional(path, "reliability")?;
+    if let Some(r) = &r {
+        r.check().map_err(|detail| NnError::Corrupt {
+            path: path.to_path_buf(),
+            detail,
+        })?;
+    }
+    Ok(r)
 }
 
 /// Load any model file as a predictor (the kind is read from the file).

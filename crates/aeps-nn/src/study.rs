@@ -205,19 +205,34 @@ pub fn summarize(plans: &[PlanStats]) -> StudySummary {
     }
 }
 
+/// The splitmix64 generator (Steele, Lea & Flood 2014) of the plan-level bootstraps:
+/// small, fast and fixed, so intervals stay the same across dependency upgrades.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct SplitMix64(u64);
+
+impl SplitMix64 {
+    pub(crate) fn new(seed: u64) -> Self {
+        SplitMix64(seed)
+    }
+    pub(crate) fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+    /// An index below `n` (> 0), by the modulo of the draw as the study has always used.
+    pub(crate) fn below(&mut self, n: usize) -> usize {
+        (self.next_u64() % n as u64) as usize
+    }
+}
+
 /// 95 % plan-level bootstrap intervals of the all-knot metrics: `(low, high)` of MAE,
 /// RMSE, NLL and the 50, 90 and 95 % coverages, from `resamples` resamples of the plans
 /// drawn with a seeded generator (splitmix64 from `seed`).
 #[must_use]
 pub fn bootstrap(plans: &[PlanStats], resamples: usize, seed: u64) -> [(f64, f64); 6] {
-    let mut state = seed;
-    let mut next = || {
-        state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = state;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    };
+    let mut rng = SplitMix64::new(seed);
     let mut draws: [Vec<f64>; 6] = Default::default();
     if plans.is_empty() {
         return [(f64::NAN, f64::NAN); 6];
@@ -225,8 +240,7 @@ pub fn bootstrap(plans: &[PlanStats], resamples: usize, seed: u64) -> [(f64, f64
     for _ in 0..resamples {
         let mut sums = KnotSums::default();
         for _ in 0..plans.len() {
-            let i = (next() % plans.len() as u64) as usize;
-            sums.merge(&plans[i].all);
+            sums.merge(&plans[rng.below(plans.len())].all);
         }
         let m = sums.metrics();
         for (d, v) in draws.iter_mut().zip([

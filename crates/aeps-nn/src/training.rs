@@ -367,6 +367,7 @@ fn train_model<M: Trainable>(
         normalization,
         dataset_hash,
         provenance: None,
+        reliability: None,
     };
     let p = M::from_parts(meta, weights).map_err(NnError::Training)?;
     Ok((p, report))

@@ -217,3 +217,34 @@ fn provenance_round_trips_and_a_version_1_file_reads_without_it() {
     );
     assert!(BnnPredictor::load(&bad).is_err());
 }
+
+#[test]
+fn reliability_round_trips_and_a_version_2_file_reads_without_it() {
+    use aeps_nn::read_reliability;
+    use aeps_nn::reliability::reliability;
+    let plain = write("plain-rel.json", good_bnn());
+    assert_eq!(read_reliability(&plain).unwrap(), None);
+    let data = common::default_data(12, 62);
+    let bnn = BnnPredictor::load(&plain).unwrap();
+    let rel = reliability(&bnn, &data, &data, 1).unwrap();
+    let bnn = bnn.with_reliability(rel.clone());
+    let with = dir().join("with-reliability.json");
+    bnn.save(&with).unwrap();
+    assert_eq!(read_reliability(&with).unwrap(), Some(rel.clone()));
+    assert_eq!(BnnPredictor::load(&with).unwrap().reliability(), Some(&rel));
+    // A version 2 file (provenance, no reliability) still loads, with none.
+    let v2 = edited("v2.json", |v| v["format_version"] = 2.into());
+    assert!(BnnPredictor::load(&v2).unwrap().reliability().is_none());
+    // A diagram that cannot be one is a clear error naming the file, for both readers.
+    let text = std::fs::read_to_string(&with).unwrap();
+    let mut v: Value = serde_json::from_str(&text).unwrap();
+    v["reliability"]["curves"][0]["observed"][3] = 1.5.into();
+    let bad = write("bad-reliability.json", &serde_json::to_string(&v).unwrap());
+    let e = read_reliability(&bad).unwrap_err().to_string();
+    assert!(
+        e.contains("bad-reliability.json") && e.contains("outside [0, 1]"),
+        "{e}"
+    );
+    let (_, msg) = load_err(&bad);
+    assert!(msg.contains("outside [0, 1]"), "{msg}");
+}

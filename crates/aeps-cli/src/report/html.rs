@@ -103,13 +103,11 @@ fn summary_table_html(s: &Summary) -> String {
     o
 }
 
-/// The report page: the summary table, the figures as `data:` URIs, the notes and
-/// the printed table; no external resources.
-pub(super) fn html(s: &Summary, figures: &[Rendered], notes: &[String]) -> String {
+/// The page's head (title, style) and its `<h1>`.
+fn head(title: &str) -> String {
     let mut o = String::new();
-    let title = format!("AEPS run report: scenario {}", s.scenario);
     o.push_str("<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n");
-    o.push_str(&format!("<title>{}</title>\n", html_escape(&title)));
+    o.push_str(&format!("<title>{}</title>\n", html_escape(title)));
     o.push_str(
         "<style>\nbody{font-family:sans-serif;margin:2em auto;max-width:1250px;color:#222}\n\
          table{border-collapse:collapse;font-size:0.9em}td,th{border:1px solid #ccc;padding:3px 8px;text-align:right}\n\
@@ -117,7 +115,37 @@ pub(super) fn html(s: &Summary, figures: &[Rendered], notes: &[String]) -> Strin
          figcaption{font-size:0.9em;color:#444}pre{background:#f6f6f6;padding:1em;overflow-x:auto;font-size:0.8em}\n\
          .note{background:#fff6dd;border-left:4px solid #e0a800;padding:0.5em 1em}\n</style>\n</head>\n<body>\n",
     );
-    o.push_str(&format!("<h1>{}</h1>\n", html_escape(&title)));
+    o.push_str(&format!("<h1>{}</h1>\n", html_escape(title)));
+    o
+}
+
+/// Each figure as a `data:` URI with its caption and file names.
+fn push_figures(o: &mut String, figures: &[Rendered]) {
+    for f in figures {
+        o.push_str(&format!(
+            "<figure id=\"{0}\">\n<img alt=\"{0}\" src=\"data:image/png;base64,{1}\">\n<figcaption>{2} Files: <code>{0}.png</code>, <code>{0}.svg</code>.</figcaption>\n</figure>\n",
+            html_escape(&f.stem),
+            base64(&f.png),
+            html_escape(&f.caption)
+        ));
+    }
+}
+
+/// A model's report page: its figures and notes, no run summary.
+pub(super) fn model_html(model: &str, figures: &[Rendered], notes: &[String]) -> String {
+    let mut o = head(&format!("AEPS model report: {model}"));
+    for n in notes {
+        o.push_str(&format!("<p class=\"note\">{}</p>\n", html_escape(n)));
+    }
+    push_figures(&mut o, figures);
+    o.push_str("</body>\n</html>\n");
+    o
+}
+
+/// The report page: the summary table, the figures as `data:` URIs, the notes and
+/// the printed table; no external resources.
+pub(super) fn html(s: &Summary, figures: &[Rendered], notes: &[String]) -> String {
+    let mut o = head(&format!("AEPS run report: scenario {}", s.scenario));
     let partial = if s.partial {
         " <strong>(PARTIAL)</strong>"
     } else {
@@ -140,14 +168,7 @@ pub(super) fn html(s: &Summary, figures: &[Rendered], notes: &[String]) -> Strin
     o.push_str(&summary_table_html(s));
     o.push_str("<p>Relative change is mean(AEPS) / mean(normal) - 1 over paired trials, 95 % paired bootstrap (2000 resamples).</p>\n");
     o.push_str("<h2>Figures</h2>\n");
-    for f in figures {
-        o.push_str(&format!(
-            "<figure id=\"{0}\">\n<img alt=\"{0}\" src=\"data:image/png;base64,{1}\">\n<figcaption>{2} Files: <code>{0}.png</code>, <code>{0}.svg</code>.</figcaption>\n</figure>\n",
-            html_escape(&f.stem),
-            base64(&f.png),
-            html_escape(&f.caption)
-        ));
-    }
+    push_figures(&mut o, figures);
     o.push_str("<h2>The printed table</h2>\n<pre>");
     o.push_str(&html_escape(&table(s)));
     o.push_str("</pre>\n</body>\n</html>\n");

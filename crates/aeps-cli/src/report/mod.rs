@@ -8,10 +8,12 @@
 //! | `trajectory-<mission>.{png,svg}` | the mission's MCAP, `/tf`, `/scene/static`, `/scene`, `/decisions`, `/events` | top-down: the flown path, buildings, moving obstacles' tracks, threat replans and warning events |
 //! | `predictor-scatter.{png,svg}` | up to [`SCATTER_MISSIONS`] AEPS MCAPs | predicted against flown power, every sample (thinned to [`SCATTER_POINTS`]) |
 //! | `dist-<metric>.{png,svg}` | trials.csv | strip plot per case: one dot per mission (filled: success), mean and 95 % interval |
+//! | `predictor-reliability.{png,svg}` | the model file run.json names | the reliability diagram of the learned predictor the run flew, as its model file records it (validation and test splits), when the file is still the one the run read |
 //! | `report.html` | all of the above | the summary table and the PNGs as `data:` URIs, no external resources |
 //!
 //! A sweep folder (one with `sweep.json`) gets heatmaps instead, one cell per variant
-//! ([`sweep`]).
+//! ([`sweep`]). A model file (`aeps-cli report models/bnn.json`) gets its reliability
+//! diagram, in `--out DIR` or beside the file (`models/bnn-report/`).
 //!
 //! A mission is named as its MCAP file is, without folder and extension:
 //! `trial-00000-aeps`. By default the report plots the lowest trial of each case.
@@ -27,6 +29,7 @@
 
 mod html;
 mod plots;
+mod reliability;
 mod series;
 pub mod sweep;
 mod trajectory;
@@ -348,10 +351,57 @@ fn outcome<'a>(
     ReportOutcome { dir, files, notes }
 }
 
-/// Write the report of `opts.run_dir` into `RUN_DIR/report/`.
+/// The report of a model file alone: its reliability diagram, in `--out` or beside it
+/// (`models/bnn.json`: `models/bnn-report/`).
+fn model_report(opts: &ReportOptions) -> Result<ReportOutcome> {
+    let path = &opts.run_dir;
+    let kind = aeps_nn::model_kind(path).with_context(|| {
+        format!(
+            "{} is a file, so no run or sweep folder; as a model file it does not read",
+            path.display()
+        )
+    })?;
+    register_font()?;
+    let dir = match &opts.out {
+        Some(d) => d.clone(),
+        None => {
+            let stem = path
+                .file_stem()
+                .map_or_else(|| "model".to_string(), |s| s.to_string_lossy().into_owned());
+            path.with_file_name(format!("{stem}-report"))
+        }
+    };
+    let dir = report_dir(&ReportOptions {
+        out: Some(dir),
+        ..opts.clone()
+    })?;
+    let mut page = Page {
+        dir,
+        figures: Vec::new(),
+        notes: Vec::new(),
+    };
+    let name = format!("{} ({})", kind.as_str(), path.display());
+    reliability::model_figure(&mut page, path, &name)?;
+    let Page {
+        dir,
+        figures,
+        notes,
+    } = page;
+    write_atomic(
+        &dir.join("report.html"),
+        html::model_html(&name, &figures, &notes).as_bytes(),
+    )?;
+    Ok(outcome(dir, figures.iter().map(|f| f.stem.as_str()), notes))
+}
+
+/// Write the report of `opts.run_dir` into `RUN_DIR/report/` (a sweep folder's
+/// heatmaps, [`sweep`]; a model file's reliability diagram).
 pub fn report(opts: &ReportOptions) -> Result<ReportOutcome> {
     if opts.run_dir.join(crate::sweep::MANIFEST).is_file() {
         return sweep::report(opts);
+    }
+    if opts.run_dir.is_file() {
+        return model_report(opts);
     }
     let folder = read_run_folder(&opts.run_dir)?;
     let summary = folder.summary();
@@ -370,6 +420,9 @@ pub fn report(opts: &ReportOptions) -> Result<ReportOutcome> {
     } else {
         mission_figures(&mut page, &folder, &chosen)?;
         scatter_figure(&mut page, &folder)?;
+    }
+    if folder.header.run.cases.iter().any(|c| c.predicts()) {
+        reliability::run_figure(&mut page, &folder.dir)?;
     }
     dist_figures(&mut page, &folder)?;
     let Page {

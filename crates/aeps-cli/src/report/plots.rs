@@ -29,13 +29,13 @@ pub(super) fn register_font() -> Result<()> {
     }
 }
 
-const C_LOAD: RGBColor = RGBColor(0, 0, 0);
+pub(super) const C_LOAD: RGBColor = RGBColor(0, 0, 0);
 const C_FUEL_CELL: RGBColor = RGBColor(31, 119, 180);
 const C_BATTERY: RGBColor = RGBColor(44, 160, 44);
 const C_CAPACITOR: RGBColor = RGBColor(255, 127, 14);
 const C_UNMET: RGBColor = RGBColor(214, 39, 40);
 const C_PREDICTED: RGBColor = RGBColor(148, 103, 189);
-const C_GRID: RGBColor = RGBColor(120, 120, 120);
+pub(super) const C_GRID: RGBColor = RGBColor(120, 120, 120);
 
 fn case_color(c: Case) -> RGBColor {
     match c {
@@ -163,7 +163,7 @@ fn time_chart<'a, DB: DrawingBackend + 'a>(
 }
 
 /// The usual axes: tick labels, axis descriptions, a faint grid.
-fn mesh<'a, DB: DrawingBackend + 'a>(
+pub(super) fn mesh<'a, DB: DrawingBackend + 'a>(
     chart: &mut Chart<'a, DB>,
     x_desc: Option<&str>,
     y_desc: &str,
@@ -204,10 +204,10 @@ fn t_end(s: &PowerSeries) -> f64 {
 }
 
 /// Width of the key beside a chart (px): legends go there, never over the data.
-const KEY_W: u32 = 230;
+pub(super) const KEY_W: u32 = 230;
 
 /// A chart's area and its key to the right of it.
-fn with_key<DB: DrawingBackend>(
+pub(super) fn with_key<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
 ) -> (DrawingArea<DB, Shift>, DrawingArea<DB, Shift>) {
     let w = area.dim_in_pixel().0;
@@ -216,7 +216,7 @@ fn with_key<DB: DrawingBackend>(
 
 /// The key of a chart, in its own area beside the plot: a line and a label per entry,
 /// from `top` px down.
-fn key<DB: DrawingBackend>(
+pub(super) fn key<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     top: i32,
     entries: &[(&str, RGBColor)],
