@@ -563,7 +563,7 @@ pub fn markdown() -> String {
     let mut o = String::from(
         "# trials.csv columns\n\n\
          <!-- Generated from crates/aeps-cli/src/columns.rs; do not edit. Regenerate with\n\
-         `UPDATE_DOCS=1 cargo test -p aeps-cli --test columns_reference`. -->\n\n\
+         `UPDATE_DOCS=1 cargo test -p aeps-cli --test integration columns_reference::`. -->\n\n\
          `trials.csv` in a run folder has one row per finished mission, in (trial, case)\n\
          order, with these columns. An empty number is NaN: not measured (no avoidance\n\
          started, no prediction made). Text is quoted (RFC 4180) when it holds a comma, a\n\

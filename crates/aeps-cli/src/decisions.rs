@@ -677,7 +677,7 @@ pub fn markdown() -> String {
     let mut o = String::from(
         "# decisions.csv, candidates.csv and encounters.csv columns\n\n\
          <!-- Generated from crates/aeps-cli/src/decisions.rs; do not edit. Regenerate with\n\
-         `UPDATE_DOCS=1 cargo test -p aeps-cli --test columns_reference`. -->\n\n\
+         `UPDATE_DOCS=1 cargo test -p aeps-cli --test integration columns_reference::`. -->\n\n\
          A run folder holds every threat replan's decision: `decisions.csv` has one row per\n\
          decision, `candidates.csv` one row per candidate mode weighed in it, keyed by\n\
          `(trial, case, decision)`; `encounters.csv` has one row per encounter, every\n\

@@ -17,7 +17,7 @@ fn check(doc: &str, want: &str, declared_in: &str, names: &[&str]) {
     assert!(
         have == want,
         "{} differs from the column declaration in {declared_in}; \
-         regenerate it with `UPDATE_DOCS=1 cargo test -p aeps-cli --test columns_reference`",
+         regenerate it with `UPDATE_DOCS=1 cargo test -p aeps-cli --test integration columns_reference::`",
         path.display()
     );
     // Every column of the header is documented.

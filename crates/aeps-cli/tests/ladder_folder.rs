@@ -3,7 +3,7 @@
 //! resumed after a mission's outputs were lost; decisions.csv and candidates.csv
 //! included.
 
-mod common;
+use crate::common;
 
 use aeps_cli::merge::{MergeOptions, merge};
 use aeps_cli::run::{RunOptions, load_resume, resume, run, sha256_hex};

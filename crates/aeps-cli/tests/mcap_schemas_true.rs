@@ -9,7 +9,7 @@ use mcap::records::Record;
 use serde_json::Value;
 use std::collections::BTreeMap;
 
-mod common;
+use crate::common;
 
 #[test]
 fn every_json_message_of_a_run_validates_against_its_channels_schema() {

@@ -9,7 +9,7 @@ use aeps_sim::plan::Case;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
-mod common;
+use crate::common;
 use common::low_short as short_scenario;
 
 fn scratch(name: &str) -> PathBuf {

@@ -9,7 +9,7 @@ use aeps_cli::run::{RunOptions, run};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-mod common;
+use crate::common;
 use common::low_short as short_scenario;
 
 fn scratch(name: &str) -> PathBuf {

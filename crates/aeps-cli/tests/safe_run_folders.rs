@@ -7,7 +7,7 @@ use aeps_cli::report::{ReportOptions, report};
 use aeps_cli::run::{RunOptions, run};
 use std::path::{Path, PathBuf};
 
-mod common;
+use crate::common;
 use common::low_short;
 
 fn scratch(name: &str) -> PathBuf {

@@ -7,7 +7,7 @@ use aeps_cli::run_folder::read_config;
 use aeps_sim::scenario::{Scenario, parse_scenario};
 use std::path::{Path, PathBuf};
 
-mod common;
+use crate::common;
 
 /// scenarios/low.toml with a 60 m route and, if given, another master seed in the file.
 fn low_short(seed: Option<u64>) -> Scenario {

@@ -1548,7 +1548,7 @@ fn every_public_entry_point_is_covered() {
     }
 }
 
-/// `cargo test -p aeps-core --test totality coverage_table -- --nocapture` prints
+/// `cargo test -p aeps-core --test integration totality::coverage_table -- --nocapture` prints
 /// every entry point with the property and the number of cases that drive it.
 #[test]
 fn coverage_table() {

@@ -1,7 +1,7 @@
 //! Every kind of bad model file is a clear `NnError` naming the file and the problem
 //! (and, for a stale feature schema or format, the rebuild command), never a panic.
 
-mod common;
+use crate::common;
 
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;

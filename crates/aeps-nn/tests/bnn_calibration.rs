@@ -2,7 +2,7 @@
 //! covers 90-99 % of held-out knots and its MAE is at most half that of predicting
 //! the training mean.
 
-mod common;
+use crate::common;
 
 use aeps_nn::{BnnTrainConfig, ConstantPredictor, Label, evaluate, train_bnn_with_validation};
 

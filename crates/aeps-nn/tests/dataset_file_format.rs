@@ -2,7 +2,7 @@
 //! (golden digest of a seeded synthetic dataset), read errors name file, line and
 //! column, and knots rebuilt from samples reproduce the stored features.
 
-mod common;
+use crate::common;
 
 use aeps_core::predictor::{KnotFeatures, knot_features};
 use aeps_nn::{Dataset, NnError, SyntheticConfig, reconstruct_knots};

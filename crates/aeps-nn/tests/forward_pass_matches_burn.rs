@@ -2,7 +2,7 @@
 //! burn's forward pass on the same weights to 1e-5, and predictions are built from
 //! them.
 
-mod common;
+use crate::common;
 
 use aeps_core::predictor::{KnotFeatures, PowerEstimate, PowerPredictor, knot_features};
 use aeps_nn::SyntheticConfig;

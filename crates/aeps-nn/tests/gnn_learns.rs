@@ -1,7 +1,7 @@
 //! The GNN learns: on held-out trajectories its MAE is well below (under a quarter of)
 //! that of predicting the training mean, on known-noise and on default synthetic data.
 
-mod common;
+use crate::common;
 
 use aeps_nn::{ConstantPredictor, GnnTrainConfig, Label, evaluate, train_gnn_with_validation};
 

@@ -1,7 +1,7 @@
 //! Saving a trained model and loading it back gives bit-identical predictions, the
 //! same training-dataset hash, and `load_predictor` picks the right kind.
 
-mod common;
+use crate::common;
 
 use aeps_core::predictor::{Knot, PowerEstimate, PowerPredictor};
 use aeps_nn::{BnnPredictor, GnnPredictor, ModelKind, load_predictor, model_kind};

@@ -2,7 +2,7 @@
 //! is kept, the predicted standard deviation never falls below the noise floor, and
 //! KL annealing changes the training (so none of them is a no-op).
 
-mod common;
+use crate::common;
 
 use aeps_core::predictor::PowerEstimate;
 use aeps_core::predictor::PowerPredictor;

@@ -1,7 +1,7 @@
 //! Training is reproducible: the same data and config give bit-identical weights and
 //! predictions, and another seed gives other weights.
 
-mod common;
+use crate::common;
 
 use aeps_core::predictor::{PowerEstimate, PowerPredictor};
 use aeps_nn::{BnnTrainConfig, GnnTrainConfig, reconstruct_knots, train_bnn, train_gnn};

@@ -127,7 +127,7 @@ proptest! {
 }
 
 #[test]
-#[ignore = "long fuzz run: cargo test -p aeps-sim --test scenario_errors -- --ignored"]
+#[ignore = "long fuzz run: cargo test -p aeps-sim --test integration scenario_errors:: -- --ignored"]
 fn hundred_thousand_mutations_never_panic() {
     let src = high();
     let mut runner = proptest::test_runner::TestRunner::new(ProptestConfig {
@@ -146,7 +146,7 @@ fn hundred_thousand_mutations_never_panic() {
 }
 
 #[test]
-#[ignore = "long fuzz run: cargo test -p aeps-sim --test scenario_errors -- --ignored"]
+#[ignore = "long fuzz run: cargo test -p aeps-sim --test integration scenario_errors:: -- --ignored"]
 fn hundred_thousand_arbitrary_inputs_never_panic() {
     let mut runner = proptest::test_runner::TestRunner::new(ProptestConfig {
         cases: 100_000,

@@ -12,7 +12,7 @@ use aeps_sim::plan::smoother::{
 };
 use rand::{Rng, SeedableRng};
 
-mod common;
+use crate::common;
 use common::integrate;
 use rand_chacha::ChaCha8Rng;
 

@@ -11,7 +11,7 @@ use aeps_sim::plan::smoother::{
     Smoother, SmootherConfig, SmootherMethod, SmootherProblem, SmootherStatus,
 };
 
-mod common;
+use crate::common;
 
 /// Knots from `start` under the jerks `u`, 3 components per interval.
 fn integrate(start: Knot, u: &[f64], dt: f64) -> Vec<Knot> {

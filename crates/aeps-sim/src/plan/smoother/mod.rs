@@ -54,10 +54,10 @@
 //! of constraint active the two optima differ by at most 6e-8 in objective
 //! (relative) and 0.11 mm in position; the test asserts 1e-6 and 1 mm, and that
 //! the structured solver never fell back
-//! (`cargo test -p aeps-sim --test smoother_feasibility -- --nocapture`). With no
+//! (`cargo test -p aeps-sim --test integration smoother_feasibility:: -- --nocapture`). With no
 //! inequality, both match the minimizer of the normal equations built from
 //! [`SmootherProblem::objective`] alone to 1e-6 m
-//! (`--test smoother_unconstrained_closed_form`).
+//! (`--test integration smoother_unconstrained_closed_form::`).
 //!
 //! # Formulation (Clarabel)
 //!
