@@ -261,6 +261,17 @@ pub fn check(sc: &Scenario) -> Result<CheckReport> {
         num(sc.simulation.dt_s),
         num(sc.simulation.time_limit_s)
     ));
+    if let Some(u) = &sc.upward_lidar {
+        lines.push(format!(
+            "upward lidar ({}) {} x {} rays over {}..{} deg, {} m",
+            u.preset.name(),
+            u.channels,
+            u.azimuth_steps,
+            num(u.vertical_fov_min_deg),
+            num(u.vertical_fov_max_deg),
+            num(u.range_m)
+        ));
+    }
     Ok(CheckReport {
         warnings: warnings(sc, &d),
         lines,

@@ -111,6 +111,11 @@ const STRING_ENUMS: [(&str, Names); 2] = [
     }),
 ];
 
+/// Top-level sections that are absent by default (so the walk of the defaults does
+/// not meet them), each with the section whose fields and defaults it takes. Their
+/// schema has no `default` of its own; its fields' defaults apply once it is given.
+pub const OPTIONAL_SECTIONS: [(&str, &str); 1] = [("upward_lidar", "lidar")];
+
 /// Top-level fields without a default (the parser requires them).
 const REQUIRED: [&str; 1] = ["name"];
 
@@ -240,6 +245,17 @@ pub fn scenario_schema() -> Result<Value> {
         default_variants,
     };
     let mut s = object(&ctx, "", m, &REQUIRED)?;
+    for (name, like) in OPTIONAL_SECTIONS {
+        let Some(v) = m.get(like) else {
+            bail!("{name} takes the fields of {like}, which is no section of the scenario")
+        };
+        let mut sub = of_value(&ctx, like, v)?;
+        let doc = ctx.docs.get(name).cloned().unwrap_or_default();
+        sub["description"] = json!(format!(
+            "{doc} The same fields as `[{like}]`, with the same defaults; the section is absent by default."
+        ));
+        s["properties"][name] = sub;
+    }
     let top = s.as_object_mut().context("object schema")?;
     let mut out = Map::new();
     out.insert("$schema".into(), json!(DIALECT));

@@ -186,6 +186,10 @@ fn schema_defaults_are_the_parser_defaults() {
     let schema = scenario_schema().unwrap();
     let mut d = defaults(&schema).unwrap();
     d["name"] = Value::String("x".into());
+    // A section absent by default has defaults only for its fields, once given.
+    for (name, _) in aeps_cli::schema::OPTIONAL_SECTIONS {
+        d.as_object_mut().unwrap().remove(name);
+    }
     let text = toml::to_string(&toml::Value::try_from(&d).unwrap()).unwrap();
     let from_schema = parse_scenario(&text, "defaults.toml").unwrap();
     let minimal = parse_scenario("name = \"x\"\n", "minimal.toml").unwrap();
@@ -286,5 +290,26 @@ fn the_schema_flags_out_of_range_values_and_describes_every_field() {
             .as_str()
             .unwrap()
             .starts_with("Capacitance (F)")
+    );
+}
+
+#[test]
+fn the_schema_takes_an_upward_lidar_with_the_lidars_fields() {
+    let schema = scenario_schema().unwrap();
+    let v = jsonschema::validator_for(&schema).unwrap();
+    let valid = |text: &str| {
+        let t: toml::Value = toml::from_str(text).unwrap();
+        v.is_valid(&serde_json::to_value(t).unwrap())
+    };
+    let ok = "name = \"t\"\n[upward_lidar]\npreset = \"livox-mid70-up\"\nchannels = 10\n";
+    assert!(valid(ok) && problems(&schema, ok).is_empty());
+    assert!(!valid("name = \"t\"\n[upward_lidar]\nbeams = 3\n"));
+    assert!(!valid("name = \"t\"\n[upward_lidar]\npreset = \"x\"\n"));
+    let d = schema["properties"]["upward_lidar"]["description"]
+        .as_str()
+        .unwrap();
+    assert!(
+        d.contains("absent by default") && d.contains("upward"),
+        "{d}"
     );
 }

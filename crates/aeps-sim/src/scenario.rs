@@ -62,6 +62,13 @@ pub struct ScenarioFile {
     /// The 3D lidar.
     #[serde(default)]
     pub lidar: LidarConfig,
+    /// An optional upward-looking detector (`[upward_lidar]`, the same fields as
+    /// `[lidar]`; its preset `"livox-mid70-up"` is a Livox Mid-70 looking straight up,
+    /// 54.8..90 deg): scanned with the lidar at the lidar's rate (the two must be
+    /// equal), its points join the lidar's before tracking. Absent by default, and in
+    /// the shipped scenarios.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub upward_lidar: Option<LidarConfig>,
     /// Time step, limits and logging rates.
     #[serde(default)]
     pub simulation: SimulationConfig,
@@ -383,6 +390,18 @@ pub fn validate(sf: ScenarioFile) -> Result<Scenario, ConfigError> {
     check_name(&sf.name)?;
     sf.world.validate().map_err(config)?;
     sf.lidar.validate().map_err(config)?;
+    if let Some(u) = &sf.upward_lidar {
+        u.validate_as("upward_lidar").map_err(config)?;
+        if u.rate_hz.to_bits() != sf.lidar.rate_hz.to_bits() {
+            return Err(ConfigError::new(
+                "upward_lidar.rate_hz",
+                format!(
+                    "is {} Hz, but the upward lidar scans with the lidar, at lidar.rate_hz = {} Hz: give both the same rate",
+                    u.rate_hz, sf.lidar.rate_hz
+                ),
+            ));
+        }
+    }
     let r = &sf.route;
     within("route.length_m", r.length_m, 20.0, 20_000.0, " m")?;
     if !(r.altitude_m.is_finite() && r.altitude_m > 1.0 && r.altitude_m < 120.0) {

@@ -1,7 +1,8 @@
 //! Lidar presets (`lidar.preset`): a device's datasheet sets the field of view, range,
 //! rate and noise; a scenario may repeat those fields only with the device's values; a
-//! written-out scenario reads back; and the dome lidar sees a falling object parked
-//! above the route that the spinning one does not.
+//! written-out scenario reads back; the dome lidar sees a falling object parked
+//! above the route that the spinning one does not, and the upward lidar
+//! (`[upward_lidar]`) one overhead that the dome does not.
 
 use aeps_sim::scenario::parse_scenario;
 use aeps_sim::sense::lidar::{Lidar, LidarConfig, LidarPreset};
@@ -101,4 +102,79 @@ fn the_dome_lidar_sees_an_object_parked_above_the_route() {
     };
     assert_eq!(above(LidarPreset::VelodyneVlp16), 0);
     assert!(above(LidarPreset::LivoxMid360) > 0);
+}
+
+#[test]
+fn an_upward_lidar_is_its_own_section_scanned_at_the_lidars_rate() {
+    let parse = |extra: &str| {
+        let src = format!(
+            "name = \"x\"\n[lidar]\npreset = \"livox-mid360\"\n[upward_lidar]\npreset = \"livox-mid70-up\"\n{extra}"
+        );
+        parse_scenario(&src, "up.toml").map_err(|e| e.to_string())
+    };
+    let sc = parse("channels = 10").expect("parses");
+    let u = sc.file().upward_lidar.clone().expect("an upward lidar");
+    assert_eq!(
+        (
+            u.vertical_fov_min_deg,
+            u.vertical_fov_max_deg,
+            u.range_m,
+            u.channels
+        ),
+        (54.8, 90.0, 90.0, 10)
+    );
+    // Absent by default, and absent from a written-out scenario without one.
+    let plain = parse_scenario("name = \"x\"\n", "a.toml").expect("parses");
+    assert!(plain.file().upward_lidar.is_none());
+    assert!(
+        !toml::to_string(plain.file())
+            .unwrap()
+            .contains("upward_lidar")
+    );
+    // One with it reads back.
+    let back = parse_scenario(&toml::to_string(sc.file()).unwrap(), "b.toml").expect("reads back");
+    assert_eq!(back.file().upward_lidar, sc.file().upward_lidar);
+    // Errors name the section's field: a preset disagreement, a rate other than the
+    // lidar's, a bad grid.
+    let e = parse("range_m = 40.0").expect_err("refused");
+    assert!(
+        e.contains("range_m = 40") && e.contains("livox-mid70-up"),
+        "{e}"
+    );
+    let src = "name = \"x\"\n[upward_lidar]\nrate_hz = 20.0\n";
+    let e = parse_scenario(src, "up.toml")
+        .expect_err("refused")
+        .to_string();
+    assert!(
+        e.contains("upward_lidar.rate_hz") && e.contains("lidar.rate_hz = 10"),
+        "{e}"
+    );
+    let e = parse("channels = 0").expect_err("refused");
+    assert!(e.contains("upward_lidar.channels"), "{e}");
+}
+
+/// A falling object parked 8 m straight above the UAV: above the dome lidar's 52 deg
+/// top, inside the upward lidar's 54.8..90 deg.
+#[test]
+fn the_upward_lidar_sees_an_object_overhead_that_the_dome_does_not() {
+    let route = PatrolRoute::new(vec![[-100.0, 0.0, 10.0], [100.0, 0.0, 10.0]]).expect("route");
+    let mut world = World::generate(&WorldConfig::empty(), &route, 1).expect("world");
+    world
+        .insert_box(
+            ObstacleClass::FallingObject,
+            [2.0, 0.0, 18.0],
+            [0.4, 0.4, 0.4],
+            [0.0; 3],
+        )
+        .expect("box");
+    let above = |preset| {
+        let mut lidar = Lidar::new(LidarConfig::from_preset(preset)).expect("lidar");
+        lidar
+            .scan(&world, [0.0, 0.0, 10.0], 0.0, 0, 7)
+            .iter()
+            .filter(|p| p.position_m[2] > 6.0)
+            .count()
+    };
+    assert_eq!(above(LidarPreset::LivoxMid360), 0);
+    assert!(above(LidarPreset::LivoxMid70Up) > 0);
 }

@@ -297,6 +297,18 @@ fn falling_object() {
 }
 
 #[test]
+fn falling_object_with_an_upward_lidar() {
+    // The canonical falling-object miss above, with the upward-looking detector beside
+    // the dome lidar (`[upward_lidar]`, a Livox Mid-70 looking up: 54.8..90 deg): it
+    // keeps the object in view as it falls.
+    generated_keep_clear_with(
+        10.0,
+        7.0,
+        "preset = \"livox-mid360\"\n[upward_lidar]\npreset = \"livox-mid70-up\"\nchannels = 10",
+    );
+}
+
+#[test]
 #[ignore = "sensor limit, not a planner miss: every case hits it and none avoids (parked 10 m up, above the spinning lidar's +15 deg view, dropped 1.4 s ahead, seen only as it falls into the band); the flag stays 0"]
 fn falling_object_above_a_spinning_lidar() {
     // The same object under a spinning lidar's -15..15 deg (+15 deg reaches 10 m above

@@ -215,13 +215,17 @@ impl<'a> Mission<'a> {
         // The community's building map is known to the UAV (never the moving
         // obstacles): avoidances keep out of buildings.
         planner.set_building_map(world.building_map());
-        let perception = Perception::new(
+        let mut perception = Perception::new(
             sc.lidar.clone(),
             TrackerConfig::default(),
             seeds.stage(Stream::Lidar),
             sc.planner.static_speed_mps,
             sc.planner.parked_object_policy,
         )?;
+        if let Some(up) = &sc.upward_lidar {
+            perception =
+                perception.with_upward_lidar(up.clone(), seeds.stage(Stream::UpwardLidar))?;
+        }
         let hull_radius_m = v3(sc.airframe.half_extents_m()).norm();
         let encounter_log = EncounterLog::new(EncounterRule {
             clearance_m: sc.planner.largest_clearance_m(),

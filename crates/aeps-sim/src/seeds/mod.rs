@@ -47,6 +47,9 @@ pub enum Stream {
     LidarRange,
     /// Lidar start azimuth of each revolution, keyed by scan index (in [`Stream::Lidar`]).
     LidarAzimuth,
+    /// The upward lidar's noise (stage; `[upward_lidar]`): its range noise and start
+    /// azimuths are keyed as the lidar's, under this stage's seed.
+    UpwardLidar,
 }
 
 impl Stream {
@@ -66,6 +69,7 @@ impl Stream {
             Self::OtherUavs => 0x5541_5653,
             Self::LidarRange => 0x4c49_4441,
             Self::LidarAzimuth => 0x4c41_5a49,
+            Self::UpwardLidar => 0x5550_4c49,
         }
     }
     /// The stage whose seed this stream's draws are keyed in (a stage is its own).
@@ -80,9 +84,11 @@ impl Stream {
             | Self::OtherUavs => Self::World,
             Self::Wind => Self::Wind,
             Self::Lidar | Self::LidarRange | Self::LidarAzimuth => Self::Lidar,
+            Self::UpwardLidar => Self::UpwardLidar,
         }
     }
-    /// True for the four stages a trial seed branches into.
+    /// True for the stages a trial seed branches into (the first four, and the
+    /// upward lidar's).
     #[must_use]
     pub const fn is_stage(self) -> bool {
         self.stage().id() == self.id()
@@ -182,9 +188,10 @@ mod tests {
             Stream::OtherUavs,
             Stream::LidarRange,
             Stream::LidarAzimuth,
+            Stream::UpwardLidar,
         ];
         for (i, a) in all.iter().enumerate() {
-            assert_eq!(a.is_stage(), i < 4, "{a:?}");
+            assert_eq!(a.is_stage(), i < 4 || *a == Stream::UpwardLidar, "{a:?}");
             assert!(a.stage().is_stage());
             for b in &all[i + 1..] {
                 assert_ne!(a.id(), b.id(), "{a:?} {b:?}");

@@ -40,6 +40,14 @@ pub enum LidarPreset {
     /// 200 000 points/s. Source: Livox, "Mid-360 User Manual" v1.2 (2023), and the
     /// product specifications at livoxtech.com/mid-360/specs.
     LivoxMid360,
+    /// Livox Mid-70 mounted looking straight up, the upward-looking detector of
+    /// `[upward_lidar]`: a circular field of view of 70.4 deg around the zenith, so
+    /// elevations 54.8..90 deg over 360 deg of azimuth, range 90 m at 10 %
+    /// reflectivity (260 m at 80 %; 90 m taken), 10 Hz frame rate, range precision
+    /// (1 sigma) 2 cm at 20 m, 100 000 points/s. With the Mid-360 below it, elevations
+    /// 52..54.8 deg stay unseen. Source: Livox, "Mid-70 User Manual" v1.2 (2020), and
+    /// the product specifications at livoxtech.com/mid-70/specs.
+    LivoxMid70Up,
 }
 
 /// The datasheet values a [`LidarPreset`] sets.
@@ -61,10 +69,11 @@ pub struct LidarSpec {
 
 impl LidarPreset {
     /// Every preset, for documentation and tests.
-    pub const ALL: [LidarPreset; 3] = [
+    pub const ALL: [LidarPreset; 4] = [
         LidarPreset::Custom,
         LidarPreset::VelodyneVlp16,
         LidarPreset::LivoxMid360,
+        LidarPreset::LivoxMid70Up,
     ];
 
     /// The name in scenario files (`lidar.preset`).
@@ -74,6 +83,7 @@ impl LidarPreset {
             LidarPreset::Custom => "custom",
             LidarPreset::VelodyneVlp16 => "velodyne-vlp16",
             LidarPreset::LivoxMid360 => "livox-mid360",
+            LidarPreset::LivoxMid70Up => "livox-mid70-up",
         }
     }
 
@@ -97,6 +107,14 @@ impl LidarPreset {
                 rate_hz: 10.0,
                 range_noise_std_m: 0.02,
                 points_per_s: 200_000.0,
+            }),
+            LidarPreset::LivoxMid70Up => Some(LidarSpec {
+                vertical_fov_min_deg: 54.8,
+                vertical_fov_max_deg: 90.0,
+                range_m: 90.0,
+                rate_hz: 10.0,
+                range_noise_std_m: 0.02,
+                points_per_s: 100_000.0,
             }),
         }
     }
@@ -136,8 +154,9 @@ impl LidarSpec {
 pub struct LidarConfig {
     /// A device whose datasheet sets the field of view, range, rate and noise:
     /// `"custom"` (none: every field as given), `"velodyne-vlp16"` (spinning,
-    /// 16 channels, -15..15 deg, 100 m, 10 Hz, 3 cm) or `"livox-mid360"` (dome, made
-    /// for drones, -7..52 deg, 40 m, 10 Hz, 2 cm). Default "custom".
+    /// 16 channels, -15..15 deg, 100 m, 10 Hz, 3 cm), `"livox-mid360"` (dome, made
+    /// for drones, -7..52 deg, 40 m, 10 Hz, 2 cm) or `"livox-mid70-up"` (looking up,
+    /// 54.8..90 deg, 90 m, 10 Hz, 2 cm: for `[upward_lidar]`). Default "custom".
     pub preset: LidarPreset,
     /// Number of channels (rows of rays), spread evenly over the vertical field of view.
     /// Default 16.
@@ -272,7 +291,16 @@ impl LidarConfig {
     /// # Errors
     /// [`Error::Config`] naming the first offending field.
     pub fn validate(&self) -> Result<(), Error> {
-        let bad = |field: &'static str, reason: String| Error::config("lidar", field, reason);
+        self.validate_as("lidar")
+    }
+
+    /// [`LidarConfig::validate`], with errors naming the scenario section `section`
+    /// (`lidar` or `upward_lidar`).
+    ///
+    /// # Errors
+    /// [`Error::Config`] naming the first offending field.
+    pub fn validate_as(&self, section: &'static str) -> Result<(), Error> {
+        let bad = |field: &'static str, reason: String| Error::config(section, field, reason);
         if let Some(spec) = self.preset.spec() {
             for ((field, want), got) in spec.owned().into_iter().zip(self.preset_fields()) {
                 if got.to_bits() != want.to_bits() {

@@ -104,6 +104,10 @@ impl ObstacleTrack {
 /// The sensing stage of a mission: lidar, tracker and the moving tracks.
 pub struct Perception {
     lidar: Lidar,
+    /// The upward-looking lidar (`[upward_lidar]`) and its noise seed.
+    upward: Option<(Lidar, u64)>,
+    /// Both lidars' points of the last scan (the lidar's, then the upward one's).
+    points: Vec<[f64; 3]>,
     tracker: Tracker,
     seed: u64,
     static_speed_mps: f64,
@@ -132,6 +136,8 @@ impl Perception {
     ) -> Result<Self, Error> {
         Ok(Perception {
             lidar: Lidar::new(lidar)?,
+            upward: None,
+            points: Vec::new(),
             tracker: Tracker::new(tracker)?,
             seed,
             static_speed_mps,
@@ -140,6 +146,20 @@ impl Perception {
             known_moving: Vec::new(),
             first_seen: std::collections::BTreeMap::new(),
         })
+    }
+
+    /// The same with an upward-looking lidar of `config` beside the lidar (range noise
+    /// and start azimuths keyed by `seed`, the trial's upward-lidar stage seed): it
+    /// scans with the lidar, from the same position, and its points join the lidar's
+    /// before tracking.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::Config`] if `config` does not validate.
+    pub fn with_upward_lidar(mut self, config: LidarConfig, seed: u64) -> Result<Self, Error> {
+        config.validate_as("upward_lidar")?;
+        self.upward = Some((Lidar::new(config)?, seed));
+        Ok(self)
     }
 
     /// Scan number `scan_index` of `world` from `position` (heading along the
@@ -158,20 +178,25 @@ impl Perception {
         position: Vec3,
         velocity: Vec3,
     ) -> Result<bool, Error> {
-        let yaw = velocity.y.atan2(velocity.x);
-        self.lidar.scan(
-            world,
-            position.to_array(),
-            if velocity.horizontal_norm() > 0.5 {
-                yaw
-            } else {
-                0.0
-            },
-            scan_index,
-            self.seed,
-        );
+        let yaw = if velocity.horizontal_norm() > 0.5 {
+            velocity.y.atan2(velocity.x)
+        } else {
+            0.0
+        };
+        self.lidar
+            .scan(world, position.to_array(), yaw, scan_index, self.seed);
+        let points = match &mut self.upward {
+            None => self.lidar.points_world(),
+            Some((up, seed)) => {
+                up.scan(world, position.to_array(), yaw, scan_index, *seed);
+                self.points.clear();
+                self.points.extend_from_slice(self.lidar.points_world());
+                self.points.extend_from_slice(up.points_world());
+                &self.points
+            }
+        };
         self.tracker
-            .update_seen_from(t_s, position.to_array(), self.lidar.points_world())?;
+            .update_seen_from(t_s, position.to_array(), points)?;
         self.tracks.clear();
         let mut new_threat = false;
         for tr in self.tracker.tracks() {
@@ -224,9 +249,14 @@ impl Perception {
         &self.tracks
     }
 
-    /// The last scan's points in the world frame.
+    /// The last scan's points in the world frame (the lidar's, then the upward
+    /// lidar's when there is one).
     #[must_use]
     pub fn points_world(&self) -> &[[f64; 3]] {
-        self.lidar.points_world()
+        if self.upward.is_some() {
+            &self.points
+        } else {
+            self.lidar.points_world()
+        }
     }
 }
