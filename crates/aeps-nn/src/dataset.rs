@@ -35,7 +35,8 @@ use std::path::{Path, PathBuf};
 
 use aeps_core::Vec3;
 use aeps_core::predictor::{
-    FEATURE_NAMES, Knot, KnotFeatures, MIN_CURVATURE_SPEED_MPS, NUM_FEATURES,
+    FEATURE_NAMES, Knot, KnotFeatures, MIN_CURVATURE_SPEED_MPS, NUM_FEATURES, PowerEstimate,
+    PowerPredictor,
 };
 use aeps_core::sample::PowerSample;
 use rand::seq::SliceRandom;
@@ -470,6 +471,25 @@ pub(crate) fn hex(bytes: &[u8]) -> String {
         let _ = write!(s, "{b:02x}");
     }
     s
+}
+
+/// Call `f` with each trajectory of `data` (samples in knot order) and `predictor`'s
+/// estimates for it, one per knot, predicted on the knots [`reconstruct_knots`]
+/// rebuilds from the samples.
+pub(crate) fn for_each_prediction(
+    predictor: &dyn PowerPredictor,
+    data: &Dataset,
+    mut f: impl FnMut(&[PowerSample], &[PowerEstimate]),
+) -> Result<(), NnError> {
+    let mut out = Vec::new();
+    for traj in data.trajectories() {
+        let knots = reconstruct_knots(traj);
+        out.clear();
+        out.resize(knots.len(), PowerEstimate::default());
+        predictor.predict(&knots, &mut out)?;
+        f(traj, &out);
+    }
+    Ok(())
 }
 
 /// Rebuild the knots of one trajectory (samples in knot order) so that

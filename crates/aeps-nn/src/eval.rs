@@ -9,7 +9,7 @@ use aeps_core::predictor::{Knot, PowerEstimate, PowerPredictor};
 use serde::{Deserialize, Serialize};
 
 use crate::NnError;
-use crate::dataset::{Dataset, Label, reconstruct_knots};
+use crate::dataset::{Dataset, Label, for_each_prediction};
 use crate::study::{KnotSums, StudyMetrics};
 
 /// Two-sided 95 % quantile of the standard normal.
@@ -56,16 +56,11 @@ impl From<StudyMetrics> for EvalMetrics {
 /// estimated from the positions).
 pub fn evaluate(predictor: &dyn PowerPredictor, data: &Dataset) -> Result<EvalMetrics, NnError> {
     let mut acc = KnotSums::default();
-    let mut out = Vec::new();
-    for traj in data.trajectories() {
-        let knots = reconstruct_knots(traj);
-        out.clear();
-        out.resize(knots.len(), PowerEstimate::default());
-        predictor.predict(&knots, &mut out)?;
+    for_each_prediction(predictor, data, |traj, out| {
         for (e, s) in out.iter().zip(traj) {
             acc.add(e, s.simulated_w);
         }
-    }
+    })?;
     if acc.is_empty() {
         return Err(NnError::Dataset(
             "cannot evaluate on an empty dataset".into(),

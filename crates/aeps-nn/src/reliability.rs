@@ -11,11 +11,11 @@
 //! (plans, not knots, are resampled: a plan's knots are not independent). Nothing is
 //! fitted here: a diagram measures, it does not recalibrate.
 
-use aeps_core::predictor::{PowerEstimate, PowerPredictor};
+use aeps_core::predictor::PowerPredictor;
 use serde::{Deserialize, Serialize};
 
 use crate::NnError;
-use crate::dataset::{Dataset, reconstruct_knots};
+use crate::dataset::{Dataset, for_each_prediction};
 use crate::study::SplitMix64;
 
 /// The nominal central-interval levels of a diagram.
@@ -150,12 +150,7 @@ pub fn reliability_curve(
     seed: u64,
 ) -> Result<ReliabilityCurve, NnError> {
     let mut plans = Vec::new();
-    let mut out = Vec::new();
-    for traj in data.trajectories() {
-        let knots = reconstruct_knots(traj);
-        out.clear();
-        out.resize(knots.len(), PowerEstimate::default());
-        predictor.predict(&knots, &mut out)?;
+    for_each_prediction(predictor, data, |traj, out| {
         let mut c = PlanCounts::default();
         for (e, s) in out.iter().zip(traj) {
             let err = (s.simulated_w - e.mean_w).abs();
@@ -167,7 +162,7 @@ pub fn reliability_curve(
             c.knots += 1;
         }
         plans.push(c);
-    }
+    })?;
     let total = sum(plans.iter());
     if total.knots == 0 {
         return Err(NnError::Dataset(format!(

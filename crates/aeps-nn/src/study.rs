@@ -9,7 +9,7 @@
 use aeps_core::predictor::{PowerEstimate, PowerPredictor};
 
 use crate::NnError;
-use crate::dataset::{Dataset, reconstruct_knots};
+use crate::dataset::{Dataset, for_each_prediction};
 use crate::eval::{MIN_NLL_STD_W, Z_95};
 
 /// Half-width of the central 50 % interval of a standard normal, in standard deviations.
@@ -125,12 +125,7 @@ pub fn plan_stats(
     p_max_w: f64,
 ) -> Result<Vec<PlanStats>, NnError> {
     let mut plans = Vec::new();
-    let mut out = Vec::new();
-    for traj in data.trajectories() {
-        let knots = reconstruct_knots(traj);
-        out.clear();
-        out.resize(knots.len(), PowerEstimate::default());
-        predictor.predict(&knots, &mut out)?;
+    for_each_prediction(predictor, data, |traj, out| {
         let mut p = PlanStats::default();
         for (i, (e, s)) in out.iter().zip(traj).enumerate() {
             p.all.add(e, s.simulated_w);
@@ -148,7 +143,7 @@ pub fn plan_stats(
             p.peak_predicted_w = p.peak_predicted_w.max(e.mean_w);
         }
         plans.push(p);
-    }
+    })?;
     if plans.is_empty() {
         return Err(NnError::Dataset("cannot study an empty dataset".into()));
     }

@@ -78,28 +78,34 @@ fn a_written_out_scenario_with_a_preset_reads_back() {
     assert_eq!(back.file().lidar, sc.file().lidar);
 }
 
-/// A falling object parked 8 m above the route, 10 m ahead of the UAV (38.7 deg up):
-/// the dome lidar returns points from it, the spinning one (up to 15 deg) none.
-#[test]
-fn the_dome_lidar_sees_an_object_parked_above_the_route() {
+/// For a 0.8 m falling object parked at `centre` above an empty world, the number of
+/// points more than 6 m up that one scan of a preset's lidar at (0, 0, 10) returns.
+fn points_above(centre: [f64; 3]) -> impl Fn(LidarPreset) -> usize {
     let route = PatrolRoute::new(vec![[-100.0, 0.0, 10.0], [100.0, 0.0, 10.0]]).expect("route");
     let mut world = World::generate(&WorldConfig::empty(), &route, 1).expect("world");
     world
         .insert_box(
             ObstacleClass::FallingObject,
-            [10.0, 0.0, 18.0],
+            centre,
             [0.4, 0.4, 0.4],
             [0.0; 3],
         )
         .expect("box");
-    let above = |preset| {
+    move |preset| {
         let mut lidar = Lidar::new(LidarConfig::from_preset(preset)).expect("lidar");
         lidar
             .scan(&world, [0.0, 0.0, 10.0], 0.0, 0, 7)
             .iter()
             .filter(|p| p.position_m[2] > 6.0)
             .count()
-    };
+    }
+}
+
+/// A falling object parked 8 m above the route, 10 m ahead of the UAV (38.7 deg up):
+/// the dome lidar returns points from it, the spinning one (up to 15 deg) none.
+#[test]
+fn the_dome_lidar_sees_an_object_parked_above_the_route() {
+    let above = points_above([10.0, 0.0, 18.0]);
     assert_eq!(above(LidarPreset::VelodyneVlp16), 0);
     assert!(above(LidarPreset::LivoxMid360) > 0);
 }
@@ -157,24 +163,7 @@ fn an_upward_lidar_is_its_own_section_scanned_at_the_lidars_rate() {
 /// top, inside the upward lidar's 54.8..90 deg.
 #[test]
 fn the_upward_lidar_sees_an_object_overhead_that_the_dome_does_not() {
-    let route = PatrolRoute::new(vec![[-100.0, 0.0, 10.0], [100.0, 0.0, 10.0]]).expect("route");
-    let mut world = World::generate(&WorldConfig::empty(), &route, 1).expect("world");
-    world
-        .insert_box(
-            ObstacleClass::FallingObject,
-            [2.0, 0.0, 18.0],
-            [0.4, 0.4, 0.4],
-            [0.0; 3],
-        )
-        .expect("box");
-    let above = |preset| {
-        let mut lidar = Lidar::new(LidarConfig::from_preset(preset)).expect("lidar");
-        lidar
-            .scan(&world, [0.0, 0.0, 10.0], 0.0, 0, 7)
-            .iter()
-            .filter(|p| p.position_m[2] > 6.0)
-            .count()
-    };
+    let above = points_above([2.0, 0.0, 18.0]);
     assert_eq!(above(LidarPreset::LivoxMid360), 0);
     assert!(above(LidarPreset::LivoxMid70Up) > 0);
 }

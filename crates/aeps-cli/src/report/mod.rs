@@ -170,8 +170,28 @@ struct Page {
 }
 
 impl Page {
+    fn new(dir: PathBuf) -> Self {
+        Page {
+            dir,
+            figures: Vec::new(),
+            notes: Vec::new(),
+        }
+    }
+
     fn note(&mut self, n: impl Into<String>) {
         self.notes.push(n.into());
+    }
+
+    /// Write `report.html` (the page `html` makes of the figures and notes) and say
+    /// what the report wrote.
+    fn finish(self, html: impl FnOnce(&[Rendered], &[String]) -> String) -> Result<ReportOutcome> {
+        let Page {
+            dir,
+            figures,
+            notes,
+        } = self;
+        write_atomic(&dir.join("report.html"), html(&figures, &notes).as_bytes())?;
+        Ok(outcome(dir, figures.iter().map(|f| f.stem.as_str()), notes))
     }
 }
 
@@ -375,23 +395,10 @@ fn model_report(opts: &ReportOptions) -> Result<ReportOutcome> {
         out: Some(dir),
         ..opts.clone()
     })?;
-    let mut page = Page {
-        dir,
-        figures: Vec::new(),
-        notes: Vec::new(),
-    };
+    let mut page = Page::new(dir);
     let name = format!("{} ({})", kind.as_str(), path.display());
     reliability::model_figure(&mut page, path, &name)?;
-    let Page {
-        dir,
-        figures,
-        notes,
-    } = page;
-    write_atomic(
-        &dir.join("report.html"),
-        html::model_html(&name, &figures, &notes).as_bytes(),
-    )?;
-    Ok(outcome(dir, figures.iter().map(|f| f.stem.as_str()), notes))
+    page.finish(|figures, notes| html::model_html(&name, figures, notes))
 }
 
 /// Write the report of `opts.run_dir` into `RUN_DIR/report/` (a sweep folder's
@@ -407,12 +414,7 @@ pub fn report(opts: &ReportOptions) -> Result<ReportOutcome> {
     let summary = folder.summary();
     let chosen = select_missions(&folder, &opts.missions)?;
     register_font()?;
-    let dir = report_dir(opts)?;
-    let mut page = Page {
-        dir,
-        figures: Vec::new(),
-        notes: Vec::new(),
-    };
+    let mut page = Page::new(report_dir(opts)?);
     if folder.rows.is_empty() {
         page.note("trials.csv holds no missions yet: nothing to plot.");
     } else if !folder.has_mcap() {
@@ -425,16 +427,7 @@ pub fn report(opts: &ReportOptions) -> Result<ReportOutcome> {
         reliability::run_figure(&mut page, &folder.dir)?;
     }
     dist_figures(&mut page, &folder)?;
-    let Page {
-        dir,
-        figures,
-        notes,
-    } = page;
-    write_atomic(
-        &dir.join("report.html"),
-        html::html(&summary, &figures, &notes).as_bytes(),
-    )?;
-    Ok(outcome(dir, figures.iter().map(|f| f.stem.as_str()), notes))
+    page.finish(|figures, notes| html::html(&summary, figures, notes))
 }
 
 #[cfg(test)]
